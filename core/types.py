@@ -1,0 +1,77 @@
+"""Plain value types that cross module boundaries: poses, observations, commands.
+
+Frames: world x east / y north, heading counter-clockwise from +x (rad). Robot frame x
+forward, y left. Everything is SI (m, s, rad).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+def wrap_angle(angle_rad: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True, slots=True)
+class Pose2D:
+    """A planar pose in the world frame."""
+
+    x_m: float
+    y_m: float
+    heading_rad: float = 0.0
+
+    def distance_to(self, x_m: float, y_m: float) -> float:
+        return math.hypot(x_m - self.x_m, y_m - self.y_m)
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """What a controller asks of the robot.
+
+    ``speed_mps`` is the forward speed (negative backs up); ``turn_rate_radps`` the yaw rate,
+    counter-clockwise positive. Car-like robots turn the yaw rate into a steering angle
+    (``steering_rad = atan(turn_rate * wheelbase / speed)``); controllers that think in
+    steering angles (BBFH on the car) may set ``steering_rad`` as well, which then wins.
+    """
+
+    speed_mps: float = 0.0
+    turn_rate_radps: float = 0.0
+    steering_rad: float | None = None
+
+    @staticmethod
+    def stop() -> Command:
+        return Command(0.0, 0.0, None)
+
+    @property
+    def is_stop(self) -> bool:
+        return self.speed_mps == 0.0 and self.turn_rate_radps == 0.0 and not self.steering_rad
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """One control cycle's view of the world, as a navigator receives it.
+
+    ``pose`` is the pose to navigate on (ground truth or the localiser's estimate, chosen by
+    the loop). ``sonar_ranges_m[i]`` is the latest range of sonar ``i`` of the robot's
+    :class:`~core.robots.RobotSpec`; ``sonar_fresh[i]`` says whether it was measured since the
+    previous observation (partial sweeps: only fresh readings update the grid). A range at or
+    beyond the sonar's maximum means "no echo".
+    """
+
+    time_s: float
+    pose: Pose2D
+    sonar_ranges_m: FloatArray
+    sonar_fresh: BoolArray
+    goal_xy_m: tuple[float, float] | None
+    speed_mps: float = 0.0
+    turn_rate_radps: float = 0.0
+    extras: dict[str, object] = field(default_factory=dict)
