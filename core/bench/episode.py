@@ -1,0 +1,206 @@
+"""One closed-loop episode: simulator + navigator, the cycle of architecture.md.
+
+Metrics (JSON keys of ``nfnav run --json``):
+- ``success``: the navigator stopped at the goal and the true distance is within
+  ``success_radius_m``; ``collisions``: contact episodes counted by the simulator;
+- ``time_s``, ``steps``, ``path_length_m`` (sum of true displacements), ``final_distance_m``;
+- ``steer_variation_rad``: sum over steps of |change of steering|, where steering is the
+  commanded steering angle for car-like robots and the commanded yaw rate times 1 s for
+  skid-steer robots (so controllers on the same robot compare like with like);
+- ``control_power``: the thesis's cumulative "power" with voltage proportional to the
+  control action: sum over steps of (u_v^2 + u_s^2) * dt, with u_v = speed / cruise speed
+  and u_s = steering / maximum steering (car) or yaw rate / maximum yaw rate (skid); in s;
+- ``step_time_us``: median and 99th percentile of the navigator's step (wall clock).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from core.maps.model import Goal, Map, StartPose
+from core.nav.base import Navigator
+from core.robots import RobotSpec
+from core.sim import SimConfig, Simulator
+from core.types import Command, FloatArray, Observation, Pose2D
+
+PoseSource = Literal["truth"]
+
+
+@dataclass(frozen=True, slots=True)
+class EpisodeConfig:
+    control_period_s: float = 0.1
+    max_time_s: float = 300.0
+    success_radius_m: float = 0.5
+    record: bool = False
+    record_explain: bool = False
+
+
+@dataclass(slots=True)
+class Trace:
+    """Per-step records of an episode (when ``EpisodeConfig.record``)."""
+
+    time_s: list[float] = field(default_factory=list)
+    x_m: list[float] = field(default_factory=list)
+    y_m: list[float] = field(default_factory=list)
+    heading_rad: list[float] = field(default_factory=list)
+    speed_mps: list[float] = field(default_factory=list)
+    turn_rate_radps: list[float] = field(default_factory=list)
+    steering: list[float] = field(default_factory=list)
+    step_time_us: list[float] = field(default_factory=list)
+    mode: list[str] = field(default_factory=list)
+    power: list[float] = field(default_factory=list)
+
+
+@dataclass(slots=True)
+class EpisodeResult:
+    success: bool
+    collisions: int
+    time_s: float
+    path_length_m: float
+    final_distance_m: float
+    steps: int
+    steer_variation_rad: float
+    control_power: float
+    step_time_us: dict[str, float]
+    controller: str
+    robot: str
+    map: str
+    seed: int
+    escapes: int
+    start: str = ""
+    goal: str = ""
+    noise: str = "none"
+    trace: Trace | None = None
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "success": self.success,
+            "collisions": self.collisions,
+            "time_s": round(self.time_s, 3),
+            "path_length_m": round(self.path_length_m, 3),
+            "final_distance_m": round(self.final_distance_m, 3),
+            "steps": self.steps,
+            "steer_variation_rad": round(self.steer_variation_rad, 4),
+            "control_power": round(self.control_power, 4),
+            "step_time_us": {k: round(v, 1) for k, v in self.step_time_us.items()},
+            "controller": self.controller,
+            "robot": self.robot,
+            "map": self.map,
+            "seed": self.seed,
+            "escapes": self.escapes,
+            "start": self.start,
+            "goal": self.goal,
+            "noise": self.noise,
+        }
+
+
+def steering_measure(command: Command, robot: RobotSpec) -> tuple[float, float]:
+    """(steering for the variation metric, normalised steering for the power metric)."""
+    if robot.drive == "ackermann":
+        if command.steering_rad is not None:
+            gamma = command.steering_rad
+        elif abs(command.speed_mps) > 1e-6:
+            gamma = math.atan(command.turn_rate_radps * robot.wheelbase_m / command.speed_mps)
+        else:
+            gamma = 0.0
+        return gamma, gamma / robot.max_steering_rad
+    w = command.turn_rate_radps
+    return w * 1.0, w / robot.max_turn_rate_radps
+
+
+def run_episode(
+    world_map: Map,
+    robot: RobotSpec,
+    start: StartPose,
+    goal: Goal,
+    navigator: Navigator,
+    sim_config: SimConfig | None = None,
+    config: EpisodeConfig | None = None,
+    noise_label: str = "none",
+) -> EpisodeResult:
+    cfg = config or EpisodeConfig()
+    sim_cfg = sim_config or SimConfig()
+    sim = Simulator(world_map, robot, Pose2D(start.x_m, start.y_m, start.heading_rad), sim_cfg)
+    navigator.reset(world_map)
+    trace = Trace() if cfg.record else None
+    step_times: list[float] = []
+    path = 0.0
+    steer_var = 0.0
+    power = 0.0
+    last_steer: float | None = None
+    prev = sim.pose
+    steps = 0
+    max_steps = int(math.ceil(cfg.max_time_s / cfg.control_period_s))
+    goal_xy = (goal.x_m, goal.y_m)
+    for _ in range(max_steps):
+        scan = sim.sense()
+        obs = Observation(
+            time_s=sim.time_s,
+            pose=sim.pose,
+            sonar_ranges_m=scan.ranges_m,
+            sonar_fresh=scan.fresh,
+            goal_xy_m=goal_xy,
+            speed_mps=sim.speed_mps,
+            turn_rate_radps=sim.turn_rate_radps,
+        )
+        t0 = time.perf_counter_ns()
+        command = navigator.step(obs)
+        step_times.append((time.perf_counter_ns() - t0) / 1000.0)
+        if navigator.goal_reached:
+            break
+        sim.step(command, cfg.control_period_s)
+        steps += 1
+        steer, steer_norm = steering_measure(command, robot)
+        u_v = command.speed_mps / robot.cruise_speed_mps
+        power += (u_v * u_v + steer_norm * steer_norm) * cfg.control_period_s
+        if last_steer is not None:
+            steer_var += abs(steer - last_steer)
+        last_steer = steer
+        pose = sim.pose
+        path += math.hypot(pose.x_m - prev.x_m, pose.y_m - prev.y_m)
+        prev = pose
+        if trace is not None:
+            trace.time_s.append(sim.time_s)
+            trace.x_m.append(pose.x_m)
+            trace.y_m.append(pose.y_m)
+            trace.heading_rad.append(pose.heading_rad)
+            trace.speed_mps.append(command.speed_mps)
+            trace.turn_rate_radps.append(command.turn_rate_radps)
+            trace.steering.append(steer)
+            trace.step_time_us.append(step_times[-1])
+            trace.power.append(power)
+            if cfg.record_explain:
+                trace.mode.append(str(navigator.explain().get("mode", "")))
+    final = sim.pose.distance_to(goal.x_m, goal.y_m)
+    times: FloatArray = np.asarray(step_times) if step_times else np.zeros(1)
+    explain = navigator.explain()
+    escape = explain.get("escape")
+    escapes = int(escape.get("count", 0)) if isinstance(escape, dict) else 0
+    return EpisodeResult(
+        success=bool(navigator.goal_reached and final <= cfg.success_radius_m),
+        collisions=sim.collisions,
+        time_s=sim.time_s,
+        path_length_m=path,
+        final_distance_m=final,
+        steps=steps,
+        steer_variation_rad=steer_var,
+        control_power=power,
+        step_time_us={
+            "median": float(np.median(times)),
+            "p99": float(np.percentile(times, 99)),
+        },
+        controller=navigator.name,
+        robot=robot.name,
+        map=world_map.name,
+        seed=sim_cfg.seed,
+        escapes=escapes,
+        start=start.name,
+        goal=goal.name,
+        noise=noise_label,
+        trace=trace,
+    )

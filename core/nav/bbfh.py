@@ -1,0 +1,235 @@
+"""BBFH: behaviour-based control with force histograms (thesis ch. 3).
+
+Per step: update the certainty grid with the fresh sonar readings at the current pose,
+compute the sector forces of the active window, let the fuzzy arbiter pick a behaviour
+(goal seeking, obstacle avoidance, wall following left/right), turn the behaviour's
+heading change into a steering angle with goal seeking as the low-level controller,
+apply the escape manoeuvre when trapped, and map steering and speed factor to a command
+for the robot's drive (car: steering angle; skid-steer: yaw rate = gain x steering).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from core.maps.model import Map
+from core.nav.behaviours import (
+    GOAL_SEEKING,
+    MODE_NAMES,
+    OBSTACLE_AVOIDANCE,
+    WALL_FOLLOWING_LEFT,
+    WALL_FOLLOWING_RIGHT,
+    Behaviours,
+    wrap_deg,
+)
+from core.nav.escape import EscapeMonitor
+from core.nav.grid import CertaintyGrid
+from core.nav.params import BBFHParams, load_bbfh_params
+from core.nav.sectors import ZERO_FORCES, SectorForceCalculator, SectorForces
+from core.robots import RobotSpec
+from core.types import Command, FloatArray, Observation
+
+
+class BBFHNavigator:
+    """The thesis's navigator behind the :class:`~core.nav.base.Navigator` interface."""
+
+    name = "bbfh"
+
+    def __init__(
+        self, robot: RobotSpec, params: BBFHParams | None = None, params_path: Path | None = None
+    ) -> None:
+        self.robot = robot
+        self.params = params or load_bbfh_params(params_path)
+        self.grid = CertaintyGrid(self.params.grid)
+        self.sectors = SectorForceCalculator(
+            self.params.grid.active_cells, self.params.grid.cell_m, self.params.sectors
+        )
+        self.behaviours = Behaviours(self.params.behaviour_files)
+        self.escape = EscapeMonitor(self.params.escape)
+        n = len(robot.sonars)
+        self._mount_x = np.array([s.x_m for s in robot.sonars])
+        self._mount_y = np.array([s.y_m for s in robot.sonars])
+        self._mount_h = np.array([s.heading_rad for s in robot.sonars])
+        self._has_rear = bool(robot.rear_sonars) and n > max(robot.rear_sonars, default=-1)
+        self.reset()
+
+    # -- Navigator interface -------------------------------------------------------------
+    def reset(self, world_map: Map | None = None) -> None:
+        self._started = False
+        self._goal_reached = False
+        self._last_time_s: float | None = None
+        self.escape.reset()
+        self._forces: SectorForces = ZERO_FORCES
+        self._mode = GOAL_SEEKING
+        self._arbiter_raw = float(GOAL_SEEKING)
+        self._firing: FloatArray = np.zeros(0)
+        self._turn_deg = 0.0
+        self._speed_factor = 0.0
+        self._steering_deg = 0.0
+        self._heading_error_deg = 0.0
+        self._goal_distance_m = math.inf
+        self._command = Command.stop()
+        self._hits = 0
+        self._reverse_drive = False
+
+    @property
+    def goal_reached(self) -> bool:
+        return self._goal_reached
+
+    def step(self, observation: Observation) -> Command:
+        try:
+            command = self._step(observation)
+        except (ValueError, FloatingPointError, IndexError) as exc:
+            # Odd input (NaN pose, mismatched sonar array) must not kill the loop: stop.
+            self._last_error = f"{type(exc).__name__}: {exc}"
+            command = Command.stop()
+        self._command = command
+        return command
+
+    def explain(self) -> dict[str, object]:
+        esc = self.escape.status()
+        labels = [r.label for r in self.behaviours.arbiter.rules]
+        firing = {lab: round(float(w), 4) for lab, w in zip(labels, self._firing, strict=False)}
+        return {
+            "controller": self.name,
+            "forces": self._forces.as_dict(),
+            "mode": MODE_NAMES.get(self._mode, str(self._mode)),
+            "mode_value": self._mode,
+            "arbiter_output": self._arbiter_raw,
+            "arbiter_firing": firing,
+            "behaviour": {
+                "turn_deg": self._turn_deg,
+                "speed_factor": self._speed_factor,
+                "steering_deg": self._steering_deg,
+                "reverse_drive": self._reverse_drive,
+            },
+            "heading_error_deg": self._heading_error_deg,
+            "goal_distance_m": self._goal_distance_m,
+            "goal_reached": self._goal_reached,
+            "escape": {
+                "state": esc.state,
+                "trigger": esc.trigger,
+                "count": esc.count,
+                "steps_left": esc.steps_left,
+                "wall_side": esc.wall_side,
+            },
+            "grid_hits": self._hits,
+        }
+
+    # -- internals ------------------------------------------------------------------------
+    def _update_grid(self, obs: Observation) -> None:
+        pose = obs.pose
+        if not self._started:
+            self.grid.reset(pose.x_m, pose.y_m)
+            self._started = True
+        self.grid.follow(pose.x_m, pose.y_m)
+        if self._last_time_s is not None:
+            self.grid.decay(pose.x_m, pose.y_m, obs.time_s - self._last_time_s)
+        ranges = np.asarray(obs.sonar_ranges_m, dtype=np.float64)
+        if ranges.shape != self._mount_x.shape:
+            raise ValueError(
+                f"observation has {ranges.size} sonar ranges, robot {self.robot.name} has "
+                f"{self._mount_x.size} sonars"
+            )
+        use = (
+            np.asarray(obs.sonar_fresh, dtype=bool)
+            & np.isfinite(ranges)
+            & (ranges <= self.params.grid.max_update_range_m)
+            & (ranges >= self.robot.sonar_min_range_m)
+        )
+        if not use.any():
+            self._hits = 0
+            return
+        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
+        mx, my, mh, r = self._mount_x[use], self._mount_y[use], self._mount_h[use], ranges[use]
+        ox = pose.x_m + c * mx - s * my
+        oy = pose.y_m + s * mx + c * my
+        beam = pose.heading_rad + mh
+        self._hits = self.grid.add_hits(ox + r * np.cos(beam), oy + r * np.sin(beam))
+
+    def _step(self, obs: Observation) -> Command:
+        pose = obs.pose
+        if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)):
+            raise ValueError("pose is not finite")
+        self._update_grid(obs)
+        self._last_time_s = obs.time_s
+        window = self.grid.active_window_view(pose.x_m, pose.y_m)
+        forces = self.sectors.forces(window, pose.heading_rad)
+        self._forces = forces
+        if obs.goal_xy_m is None:
+            return Command.stop()
+        gx, gy = obs.goal_xy_m
+        dist = math.hypot(gx - pose.x_m, gy - pose.y_m)
+        self._goal_distance_m = dist
+        if dist <= self.params.goal_tolerance_m:
+            self._goal_reached = True
+        if self._goal_reached:
+            self._speed_factor = 0.0
+            return Command.stop()
+        bearing = math.atan2(gy - pose.y_m, gx - pose.x_m)
+        herr = wrap_deg(math.degrees(pose.heading_rad - bearing))
+        self._heading_error_deg = herr
+
+        self.escape.update(
+            obs.time_s, pose.x_m, pose.y_m, dist, forces, abs(self._command.speed_mps) > 1e-3
+        )
+        locked = self.escape.locked_wall_side
+        mode, raw, firing = self.behaviours.arbitrate(forces, herr, self.params.arbiter_decision)
+        self._arbiter_raw, self._firing = raw, firing
+        if locked:
+            mode = WALL_FOLLOWING_LEFT if locked == "left" else WALL_FOLLOWING_RIGHT
+            if forces.north >= self.params.escape.blocked_north_force:
+                mode = OBSTACLE_AVOIDANCE
+        self._mode = mode
+
+        reverse_drive = False
+        if mode == GOAL_SEEKING:
+            if self.params.reverse_goal_seeking and self._has_rear:
+                steering, direction = self.behaviours.goal_seek_fr(herr)
+                reverse_drive = direction < 0.0
+                turn, speed = (-herr if not reverse_drive else 0.0), 1.0
+                self._turn_deg = turn
+                return self._finish(steering, speed, reverse_drive)
+            out = self.behaviours.goal_seek(herr)
+            turn, speed = out.turn_deg, out.speed_factor
+        elif mode == OBSTACLE_AVOIDANCE:
+            avoid = self.behaviours.avoid(forces, self.params.oa_side_margin)
+            if avoid is not None:
+                turn, speed = avoid.turn_deg, avoid.speed_factor
+            elif abs(self._turn_deg) < self.params.oa_small_turn_deg:
+                # Both front sides alike and no turn under way: break the tie toward the goal.
+                turn_mag, _ = self.behaviours.obstacle_avoidance.evaluate_one((forces.north,))
+                turn = math.copysign(turn_mag, -herr if herr != 0.0 else 1.0)
+                speed = self.behaviours.avoid_speed(forces)
+            else:
+                turn, speed = self._turn_deg, self.behaviours.avoid_speed(forces)
+        else:
+            wf = self.behaviours.follow_wall(forces, left=mode == WALL_FOLLOWING_LEFT)
+            turn, speed = wf.turn_deg, wf.speed_factor
+        self._turn_deg = wrap_deg(turn)
+        steering = self.behaviours.steer(self._turn_deg, self.params.max_steering_deg)
+        return self._finish(steering, speed, reverse_drive)
+
+    def _finish(self, steering_deg: float, speed_factor: float, reverse_drive: bool) -> Command:
+        if self.escape.reversing:
+            speed_factor, steering_deg = -speed_factor, -steering_deg
+        elif reverse_drive:
+            speed_factor = -speed_factor
+        self._reverse_drive = reverse_drive
+        self._speed_factor = speed_factor
+        self._steering_deg = steering_deg
+        return self.to_command(steering_deg, speed_factor)
+
+    def to_command(self, steering_deg: float, speed_factor: float) -> Command:
+        """Map the thesis's (steering, speed factor) to a command for this robot's drive."""
+        v = self.robot.cruise_speed_mps * speed_factor
+        gamma = math.radians(steering_deg)
+        if self.robot.drive == "ackermann":
+            omega = v * math.tan(gamma) / self.robot.wheelbase_m
+            return Command(v, omega, gamma)
+        omega = self.params.skid_turn_gain * gamma
+        omega = max(-self.robot.max_turn_rate_radps, min(self.robot.max_turn_rate_radps, omega))
+        return Command(v, omega, None)

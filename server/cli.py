@@ -1,0 +1,314 @@
+"""The ``nfnav`` command line: a stable, documented contract (see README).
+
+    nfnav run   --map FILE [--start NAME|x,y,deg] [--goal NAME|x,y] [--robot p3at|car]
+                [--controller bbfh] [--noise none|thesis|SPEC] [--seed N] [--max-time S]
+                [--plot PNG] [--json] [--size WxH | --resolution M]
+    nfnav bench --maps DIR_OR_FILES... [--robots ...] [--controllers ...] [--noise ...]
+                [--seeds N] [--workers N] [--max-time S] [--json]
+    nfnav bench --profile [--map FILE] [--json]
+
+Exit status: 0 on success (for ``run``: the goal was reached), 1 when a run failed, 2 on
+bad input (with a message on stderr saying what to change).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from core.bench.episode import EpisodeConfig, EpisodeResult, run_episode
+from core.bench.runner import default_maps_dir, make_jobs, profile, run_jobs, summarise
+from core.maps import Goal, Map, StartPose, load_map
+from core.nav.registry import controller_names, make_navigator
+from core.robots import load_robot, robot_names
+from core.sim import SimConfig, parse_noise
+
+DEFAULT_MAP = "cluttered"
+
+
+class UsageError(Exception):
+    """Bad command-line input; the message says what to change."""
+
+
+def _split(values: Sequence[str] | None, default: Sequence[str]) -> list[str]:
+    if not values:
+        return list(default)
+    out: list[str] = []
+    for v in values:
+        out.extend(p for p in v.split(",") if p)
+    return out
+
+
+def _parse_size(text: str | None) -> tuple[float, float] | None:
+    if text is None:
+        return None
+    try:
+        w, h = (float(p) for p in text.lower().split("x"))
+    except ValueError:
+        raise UsageError(f"--size {text!r}: expected WxH in metres, e.g. --size 16x16") from None
+    return (w, h)
+
+
+def resolve_map(
+    spec: str, size: tuple[float, float] | None = None, resolution: float | None = None
+) -> Map:
+    """A map from a file path or the name of a built-in world (``maps/NAME.json``)."""
+    path = Path(spec)
+    if not path.exists():
+        builtin = default_maps_dir() / f"{spec}.json"
+        if builtin.exists():
+            path = builtin
+        else:
+            names = sorted(p.stem for p in default_maps_dir().glob("*.json"))
+            raise UsageError(
+                f"--map {spec!r}: no such file, and not a built-in map "
+                f"(built-in: {', '.join(names) or 'none'})"
+            )
+    try:
+        return load_map(path, size_m=size, resolution_m=resolution)
+    except (ValueError, OSError) as exc:
+        raise UsageError(f"--map {spec}: {exc}") from exc
+
+
+def _floats(text: str, n: int, flag: str, form: str) -> list[float]:
+    parts = text.split(",")
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        vals = []
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise UsageError(f"{flag} {text!r}: expected a name of the map or {form}")
+    return vals
+
+
+def resolve_start(world_map: Map, spec: str | None) -> StartPose:
+    if spec is None:
+        pairs = world_map.scenario_pairs()
+        if pairs:
+            return pairs[0][0]
+        if world_map.starts:
+            return world_map.starts[0]
+        raise UsageError(f"map {world_map.name!r} has no start: give --start x,y,deg")
+    if "," in spec:
+        x, y, deg = _floats(spec, 3, "--start", "x,y,deg (metres, degrees)")
+        return StartPose("cli", x, y, math.radians(deg))
+    try:
+        return world_map.start(spec)
+    except KeyError as exc:
+        raise UsageError(f"--start: {exc.args[0]}") from None
+
+
+def resolve_goal(world_map: Map, spec: str | None, start: StartPose) -> Goal:
+    if spec is None:
+        for s, g in world_map.scenario_pairs():
+            if s.name == start.name:
+                return g
+        if world_map.goals:
+            return world_map.goals[0]
+        raise UsageError(f"map {world_map.name!r} has no goal: give --goal x,y")
+    if "," in spec:
+        x, y = _floats(spec, 2, "--goal", "x,y (metres)")
+        return Goal("cli", x, y)
+    try:
+        return world_map.goal(spec)
+    except KeyError as exc:
+        raise UsageError(f"--goal: {exc.args[0]}") from None
+
+
+def _noise(spec: str) -> None:
+    try:
+        parse_noise(spec)
+    except ValueError as exc:
+        raise UsageError(f"--noise {spec!r}: {exc}") from None
+
+
+def _robot(name: str) -> None:
+    if name not in robot_names():
+        raise UsageError(f"--robot {name!r}: choose one of {', '.join(robot_names())}")
+
+
+def _controller(name: str) -> None:
+    if name not in controller_names():
+        raise UsageError(
+            f"--controller {name!r}: choose one of {', '.join(controller_names())}"
+        )
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    world_map = resolve_map(args.map, _parse_size(args.size), args.resolution)
+    start = resolve_start(world_map, args.start)
+    goal = resolve_goal(world_map, args.goal, start)
+    robot_name = args.robot or world_map.robot
+    _robot(robot_name)
+    _controller(args.controller)
+    _noise(args.noise)
+    if args.max_time <= 0:
+        raise UsageError(f"--max-time {args.max_time}: must be > 0 seconds")
+    robot = load_robot(robot_name)
+    nav = make_navigator(args.controller, robot)
+    sim_cfg = SimConfig(noise=parse_noise(args.noise), seed=args.seed)
+    ep_cfg = EpisodeConfig(max_time_s=args.max_time, record=args.plot is not None)
+    res = run_episode(world_map, robot, start, goal, nav, sim_cfg, ep_cfg, noise_label=args.noise)
+    if args.plot:
+        from core.bench.plot import plot_episodes
+
+        plot_episodes(world_map, start, goal, [res], args.plot)
+    if args.json:
+        print(json.dumps(res.to_json()))
+    else:
+        _print_run(res)
+        if args.plot:
+            print(f"plot: {args.plot}")
+    return 0 if res.success else 1
+
+
+def _print_run(res: EpisodeResult) -> None:
+    status = "reached the goal" if res.success else "did NOT reach the goal"
+    print(
+        f"{res.controller} on {res.robot}, map {res.map} ({res.start} -> {res.goal}, "
+        f"noise {res.noise}, seed {res.seed}): {status}\n"
+        f"  time {res.time_s:.1f} s, {res.steps} steps, path {res.path_length_m:.2f} m, "
+        f"final distance {res.final_distance_m:.2f} m\n"
+        f"  collisions {res.collisions}, escapes {res.escapes}, steering variation "
+        f"{res.steer_variation_rad:.2f} rad, control power {res.control_power:.1f}\n"
+        f"  navigator step {res.step_time_us['median']:.0f} us median, "
+        f"{res.step_time_us['p99']:.0f} us p99"
+    )
+
+
+def _collect_maps(specs: Sequence[str]) -> list[Map]:
+    maps: list[Map] = []
+    for spec in specs:
+        p = Path(spec)
+        if p.is_dir():
+            files = sorted(p.glob("*.json"))
+            if not files:
+                raise UsageError(f"--maps {spec}: the folder holds no .json maps")
+            maps.extend(resolve_map(str(f)) for f in files)
+        else:
+            maps.append(resolve_map(spec))
+    return maps
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    if args.profile:
+        world_map = resolve_map(args.map or DEFAULT_MAP)
+        start = resolve_start(world_map, None)
+        goal = resolve_goal(world_map, None, start)
+        prof = profile(world_map, start, goal, robot_name=(args.robots or ["p3at"])[0])
+        if args.json:
+            print(json.dumps(prof))
+        else:
+            st = prof["step_time_us"]
+            assert isinstance(st, dict)
+            print(
+                f"BBFH on {prof['robot']}, map {prof['map']}: navigator step "
+                f"{st['median']} us median, {st['p99']} us p99; closed-loop real-time "
+                f"factor {prof['real_time_factor']}x"
+            )
+        return 0
+    if not args.maps:
+        raise UsageError("nfnav bench needs --maps DIR_OR_FILES... (or --profile)")
+    maps = _collect_maps(args.maps)
+    robots = _split(args.robots, ["p3at"])
+    controllers = _split(args.controllers, ["bbfh"])
+    noises = _split(args.noise, ["none"])
+    for r in robots:
+        _robot(r)
+    for c in controllers:
+        _controller(c)
+    for n in noises:
+        _noise(n)
+    if args.seeds < 1:
+        raise UsageError(f"--seeds {args.seeds}: must be at least 1")
+    jobs = make_jobs(maps, robots, controllers, noises, args.seeds, args.max_time)
+    results = _run_with_progress(jobs, args.workers, show=not args.json and sys.stderr.isatty())
+    summary = summarise(results)
+    if args.json:
+        print(json.dumps({"runs": [r.to_json() for r in results], "summary": summary}))
+    else:
+        _print_table(results, summary)
+    return 0
+
+
+def _run_with_progress(jobs: list, workers: int, show: bool) -> list[EpisodeResult]:  # type: ignore[type-arg]
+    if not show:
+        return run_jobs(jobs, workers)
+    from rich.progress import Progress
+
+    with Progress(transient=True) as bar:
+        task = bar.add_task("episodes", total=len(jobs))
+        return run_jobs(jobs, workers, progress=lambda _r: bar.advance(task))
+
+
+def _print_table(results: list[EpisodeResult], summary: dict[str, object]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="nfnav bench")
+    for col in ("map", "start", "goal", "robot", "controller", "noise", "seed", "ok",
+                "coll.", "time s", "path m", "esc.", "steer var", "power", "step us"):
+        table.add_column(col)
+    for r in results:
+        table.add_row(
+            r.map, r.start, r.goal, r.robot, r.controller, r.noise, str(r.seed),
+            "yes" if r.success else "NO", str(r.collisions), f"{r.time_s:.1f}",
+            f"{r.path_length_m:.1f}", str(r.escapes), f"{r.steer_variation_rad:.1f}",
+            f"{r.control_power:.1f}", f"{r.step_time_us['median']:.0f}",
+        )
+    console = Console()
+    console.print(table)
+    console.print_json(json.dumps(summary))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="nfnav", description="nfnav navigation console")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run one closed-loop episode on the simulator")
+    run.add_argument("--map", default=DEFAULT_MAP, help="map file (.json .png .pgm .yaml .map) or built-in name")
+    run.add_argument("--size", help="for bitmaps: world size WxH in metres")
+    run.add_argument("--resolution", type=float, help="for bitmaps: metres per pixel")
+    run.add_argument("--start", help="start name from the map, or x,y,deg")
+    run.add_argument("--goal", help="goal name from the map, or x,y")
+    run.add_argument("--robot", help=f"robot: {', '.join(robot_names())} (default: the map's)")
+    run.add_argument("--controller", default="bbfh", help=f"one of {', '.join(controller_names())}")
+    run.add_argument("--noise", default="none", help="sonar noise: none, thesis, or SPEC (mult:0.5,dropout:0.02,...)")
+    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--max-time", type=float, default=300.0, help="simulated seconds")
+    run.add_argument("--plot", help="write the trajectory to this PNG")
+    run.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    run.set_defaults(func=cmd_run)
+
+    bench = sub.add_parser("bench", help="run every scenario of several maps")
+    bench.add_argument("--maps", nargs="+", help="map files or folders of .json maps")
+    bench.add_argument("--robots", nargs="+", help="robots (comma or space separated)")
+    bench.add_argument("--controllers", nargs="+", help="controllers (comma or space separated)")
+    bench.add_argument("--noise", nargs="+", help="noise models (comma or space separated)")
+    bench.add_argument("--seeds", type=int, default=1)
+    bench.add_argument("--workers", type=int, default=1, help="processes to use")
+    bench.add_argument("--max-time", type=float, default=300.0)
+    bench.add_argument("--profile", action="store_true", help="measure step time and real-time factor")
+    bench.add_argument("--map", help="with --profile: the map to profile on")
+    bench.add_argument("--json", action="store_true")
+    bench.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.func(args)
+    except UsageError as exc:
+        print(f"nfnav: error: {exc}", file=sys.stderr)
+        return 2
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
