@@ -1,0 +1,407 @@
+"""The headless, fixed-step, seeded simulator: one robot in a static pymunk world.
+
+Frames and state: world x east / y north, headings counter-clockwise from +x (rad). The
+pymunk body's origin is the footprint's centre; the pose the simulator reports is the
+robot's reference point (:class:`~core.robots.RobotSpec`: the body centre for the P3-AT,
+the rear axle for the car), ``body_offset_m`` behind the centre.
+
+How the robot moves: a kinematic "control" body carries the drive model's velocity (the
+reference point's velocity along the heading, and the yaw rate) and is tied to the robot by
+a pivot joint at the reference point and a gear joint, both velocity-only (no position
+correction) and force-limited. In free space the robot follows the drive model exactly;
+against a wall the contact, which is a hard constraint, wins over the limited drive force,
+so the robot stops (or slides) instead of being pushed through. Setting the body's
+velocity directly would skip the contact solver's correction every substep.
+
+Timing: ``step`` advances whole substeps of ``physics_dt_s``; a remainder is carried to the
+next call so the clock follows the requested time. Chipmunk integrates positions with the
+velocities solved in the previous substep, so motion lags a command by one substep.
+
+Sonar: without firing order, ``sense()`` measures every disc at the current pose. With it,
+each array fires one disc every ``firing_period_s`` (measured at the end of the substep in
+which it is due); ``sense()`` returns the latest reading of every disc and marks fresh only
+those measured since the previous call. ``reset`` takes a full sweep so the first scan is
+complete (all fresh).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pymunk
+
+from core.maps.model import Map
+from core.robots import RobotSpec
+from core.sim.clearance import ClearanceProbe
+from core.sim.drive import DriveModel
+from core.sim.noise import SonarNoise, apply_noise
+from core.sim.sonar import SonarRig, firing_groups
+from core.sim.world import (
+    OBSTACLE_CATEGORY,
+    OBSTACLE_COLLISION_TYPE,
+    ROBOT_CATEGORY,
+    ROBOT_COLLISION_TYPE,
+    SurfaceModel,
+    build_static_shapes,
+)
+from core.types import BoolArray, Command, FloatArray, Pose2D, wrap_angle
+
+__all__ = ["PhysicsTuning", "SimConfig", "SimSnapshot", "Simulator", "SonarScan"]
+
+_TIME_EPS_S = 1e-9
+
+
+@dataclass(frozen=True, slots=True)
+class SimConfig:
+    """Run settings: physics substep (s), rays per sonar beam, noise, firing order, seed."""
+
+    physics_dt_s: float = 0.02
+    rays_per_beam: int = 3
+    noise: SonarNoise = field(default_factory=SonarNoise)
+    firing_order: bool = False
+    firing_period_s: float = 0.04
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.physics_dt_s > 0.0:
+            raise ValueError(f"physics_dt_s must be > 0, got {self.physics_dt_s}")
+        if self.rays_per_beam < 1:
+            raise ValueError(f"rays_per_beam must be >= 1, got {self.rays_per_beam}")
+        if not self.firing_period_s > 0.0:
+            raise ValueError(f"firing_period_s must be > 0, got {self.firing_period_s}")
+
+
+@dataclass(frozen=True, slots=True)
+class PhysicsTuning:
+    """Contact and drive-coupling constants (SI). The defaults suit robots of 5-50 kg.
+
+    ``drive_accel_mps2`` and ``drive_yaw_accel_radps2`` bound the force and torque the drive
+    may apply (as accelerations of the robot's own mass and inertia): well above what the
+    drive model asks in free space, small beside the contact's resistance.
+    """
+
+    robot_friction: float = 0.3
+    surface: SurfaceModel = field(default_factory=SurfaceModel)
+    collision_slop_m: float = 0.002
+    solver_iterations: int = 20
+    drive_accel_mps2: float = 30.0
+    drive_yaw_accel_radps2: float = 300.0
+
+
+@dataclass(frozen=True, slots=True)
+class SonarScan:
+    """Sonar readings at ``time_s``: ``ranges_m[i]`` of sonar ``i``, ``fresh[i]`` if new."""
+
+    time_s: float
+    ranges_m: FloatArray
+    fresh: BoolArray
+
+
+@dataclass(frozen=True, slots=True)
+class SimSnapshot:
+    """Everything a renderer needs, in world coordinates (m, rad)."""
+
+    time_s: float
+    pose: Pose2D
+    speed_mps: float
+    turn_rate_radps: float
+    steering_rad: float
+    footprint: tuple[tuple[float, float], ...]
+    sonar_origins: tuple[tuple[float, float], ...]
+    sonar_ranges_m: tuple[float, ...]
+    sonar_headings_rad: tuple[float, ...]
+    collisions: int
+    in_contact: bool
+
+
+class Simulator:
+    """One robot in one map; see the module docstring for the model."""
+
+    def __init__(
+        self,
+        world_map: Map,
+        robot: RobotSpec,
+        start: Pose2D,
+        config: SimConfig = SimConfig(),
+        *,
+        tuning: PhysicsTuning = PhysicsTuning(),
+    ) -> None:
+        self._spec = robot
+        self._config = config
+        self._tuning = tuning
+        self._dt_s = config.physics_dt_s
+        self._offset_m = robot.body_offset_m
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.iterations = tuning.solver_iterations
+        space.collision_slop = tuning.collision_slop_m
+        self._space = space
+        self._map = world_map
+        self._static: list[pymunk.Shape] = build_static_shapes(
+            space.static_body, world_map, tuning.surface
+        )
+        space.add(*self._static)
+        space.on_collision(
+            ROBOT_COLLISION_TYPE,
+            OBSTACLE_COLLISION_TYPE,
+            begin=self._on_begin,
+            separate=self._on_separate,
+        )
+        self._probe: ClearanceProbe | None = None
+        self._make_robot()
+        self._drive = DriveModel(robot)
+        self._rig = SonarRig(space, robot, config.rays_per_beam)
+        self._groups = firing_groups(robot)
+        count = len(robot.sonars)
+        self._ranges = np.full(count, robot.sonar_max_range_m)
+        self._fresh = np.zeros(count, dtype=np.bool_)
+        self._reset_state(start)
+
+    # -- construction -------------------------------------------------------------------
+
+    def _make_robot(self) -> None:
+        spec, tuning = self._spec, self._tuning
+        size = (spec.length_m, spec.width_m)
+        moment = pymunk.moment_for_box(spec.mass_kg, size)
+        body = pymunk.Body(spec.mass_kg, moment)
+        shape = pymunk.Poly.create_box(body, size)
+        shape.collision_type = ROBOT_COLLISION_TYPE
+        shape.filter = pymunk.ShapeFilter(categories=ROBOT_CATEGORY, mask=OBSTACLE_CATEGORY)
+        shape.friction = tuning.robot_friction
+        shape.elasticity = 0.0
+        control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        pivot = pymunk.PivotJoint(control, body, (0.0, 0.0), (-self._offset_m, 0.0))
+        pivot.max_bias = 0.0
+        pivot.max_force = spec.mass_kg * tuning.drive_accel_mps2
+        gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+        gear.max_bias = 0.0
+        gear.max_force = moment * tuning.drive_yaw_accel_radps2
+        self._body = body
+        self._shape = shape
+        self._control = control
+        self._joints = (pivot, gear)
+        self._robot_in_space = False
+
+    def _reset_state(self, start: Pose2D) -> None:
+        space = self._space
+        if self._robot_in_space:
+            # Removing fires "separate" for current contacts; counters are cleared below.
+            space.remove(self._body, self._shape, self._control, *self._joints)
+        body = self._body
+        c, s = math.cos(start.heading_rad), math.sin(start.heading_rad)
+        body.position = (start.x_m + self._offset_m * c, start.y_m + self._offset_m * s)
+        body.angle = start.heading_rad
+        body.velocity = (0.0, 0.0)
+        body.angular_velocity = 0.0
+        self._control.position = body.position
+        self._control.angle = start.heading_rad
+        self._control.velocity = (0.0, 0.0)
+        self._control.angular_velocity = 0.0
+        space.add(body, self._shape, self._control, *self._joints)
+        self._robot_in_space = True
+        self._drive.reset()
+        self._touching = 0
+        self._collisions = 0
+        self._ticks = 0
+        self._carry_s = 0.0
+        self._rng = np.random.default_rng(self._config.seed)
+        self._next_firing = 1
+        self._group_cursor = [0] * len(self._groups)
+        self._measure(None)
+        self._fresh[:] = True
+
+    # -- contacts -----------------------------------------------------------------------
+
+    def _on_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        if self._touching == 0:
+            self._collisions += 1
+        self._touching += 1
+
+    def _on_separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self._touching = max(0, self._touching - 1)
+
+    # -- public API ---------------------------------------------------------------------
+
+    def step(self, command: Command, duration_s: float) -> None:
+        """Drive with ``command`` for ``duration_s`` seconds of whole physics substeps."""
+        dt = self._dt_s
+        total = self._carry_s + duration_s
+        substeps = max(0, math.floor(total / dt + _TIME_EPS_S))
+        self._carry_s = max(0.0, total - substeps * dt)
+        drive = self._drive
+        drive.set_command(command)
+        body, control, space = self._body, self._control, self._space
+        firing = self._config.firing_order
+        for _ in range(substeps):
+            drive.advance(dt)
+            heading = body.angle
+            v = drive.speed_mps
+            control.velocity = (v * math.cos(heading), v * math.sin(heading))
+            control.angular_velocity = drive.turn_rate_radps
+            space.step(dt)
+            self._ticks += 1
+            if firing:
+                self._fire_due()
+
+    def sense(self) -> SonarScan:
+        """Sonar readings now (noise applied); see the module docstring for freshness."""
+        if not self._config.firing_order:
+            self._measure(None)
+            self._fresh[:] = True
+        scan = SonarScan(self.time_s, self._ranges.copy(), self._fresh.copy())
+        if self._config.firing_order:
+            self._fresh[:] = False
+        return scan
+
+    def set_map(self, world_map: Map) -> None:
+        """Replace the static world; the robot keeps its pose, speed and counters."""
+        shapes = build_static_shapes(self._space.static_body, world_map, self._tuning.surface)
+        if self._static:
+            self._space.remove(*self._static)
+        self._space.add(*shapes)
+        self._static = shapes
+        self._map = world_map
+        self._probe = None
+
+    def reset(self, start: Pose2D) -> None:
+        """Put the robot at ``start`` standing still; clock, counters and noise restart."""
+        self._reset_state(start)
+
+    @property
+    def world_map(self) -> Map:
+        return self._map
+
+    @property
+    def robot(self) -> RobotSpec:
+        return self._spec
+
+    @property
+    def config(self) -> SimConfig:
+        return self._config
+
+    @property
+    def time_s(self) -> float:
+        return self._ticks * self._dt_s
+
+    @property
+    def pose(self) -> Pose2D:
+        """True pose of the reference point."""
+        x, y = self._body.position
+        heading = self._body.angle
+        return Pose2D(
+            x - self._offset_m * math.cos(heading),
+            y - self._offset_m * math.sin(heading),
+            wrap_angle(heading),
+        )
+
+    @property
+    def speed_mps(self) -> float:
+        """True forward speed of the reference point (0 when a wall holds the robot)."""
+        heading = self._body.angle
+        vx, vy = self._body.velocity
+        # The reference point and the centre differ by a rotation about the heading axis,
+        # which adds only sideways velocity: both share this forward component.
+        return vx * math.cos(heading) + vy * math.sin(heading)
+
+    @property
+    def turn_rate_radps(self) -> float:
+        """True yaw rate of the body (counter-clockwise positive)."""
+        return float(self._body.angular_velocity)
+
+    @property
+    def steering_rad(self) -> float:
+        """Steering angle of the car (0 for skid steer)."""
+        return self._drive.steering_rad
+
+    @property
+    def wheel_speed_mps(self) -> float:
+        """Speed the drive turns the wheels at (what encoders see, even against a wall)."""
+        return self._drive.speed_mps
+
+    @property
+    def wheel_turn_rate_radps(self) -> float:
+        """Yaw rate the drive asks for (differs from the true one in contact)."""
+        return self._drive.turn_rate_radps
+
+    @property
+    def collisions(self) -> int:
+        """Distinct contact episodes since the last reset (a contact begun while free)."""
+        return self._collisions
+
+    @property
+    def in_contact(self) -> bool:
+        return self._touching > 0
+
+    def clearance_m(self) -> float:
+        """Footprint-to-obstacle distance at the current pose (see :mod:`core.sim.clearance`)."""
+        if self._probe is None:
+            self._probe = ClearanceProbe(self._map, self._spec)
+        return self._probe.clearance(self.pose)
+
+    def snapshot(self) -> SimSnapshot:
+        x, y = self._body.position
+        heading = self._body.angle
+        c, s = math.cos(heading), math.sin(heading)
+        hl, hw = 0.5 * self._spec.length_m, 0.5 * self._spec.width_m
+        corners = ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))
+        footprint = tuple((x + c * a - s * b, y + s * a + c * b) for a, b in corners)
+        rig = self._rig
+        origins = tuple(
+            (x + c * float(a) - s * float(b), y + s * float(a) + c * float(b))
+            for a, b in zip(rig.mount_x_m, rig.mount_y_m, strict=True)
+        )
+        headings = tuple(wrap_angle(heading + float(a)) for a in rig.axis_rad)
+        return SimSnapshot(
+            time_s=self.time_s,
+            pose=self.pose,
+            speed_mps=self.speed_mps,
+            turn_rate_radps=self.turn_rate_radps,
+            steering_rad=self.steering_rad,
+            footprint=footprint,
+            sonar_origins=origins,
+            sonar_ranges_m=tuple(float(r) for r in self._ranges),
+            sonar_headings_rad=headings,
+            collisions=self._collisions,
+            in_contact=self.in_contact,
+        )
+
+    # -- sonar internals ----------------------------------------------------------------
+
+    def _measure(self, beams: list[int] | None) -> None:
+        noise = self._config.noise
+        x, y = self._body.position
+        true_m, echo, incidence = self._rig.measure(
+            x,
+            y,
+            self._body.angle,
+            beams,
+            want_incidence=noise.specular_max_incidence_rad is not None,
+        )
+        spec = self._spec
+        readings = apply_noise(
+            true_m,
+            echo,
+            incidence,
+            noise,
+            self._rng,
+            spec.sonar_min_range_m,
+            spec.sonar_max_range_m,
+        )
+        if beams is None:
+            self._ranges[:] = readings
+        else:
+            self._ranges[beams] = readings
+            self._fresh[beams] = True
+
+    def _fire_due(self) -> None:
+        period = self._config.firing_period_s
+        now = self.time_s
+        while self._next_firing * period <= now + _TIME_EPS_S:
+            beams = []
+            for g, group in enumerate(self._groups):
+                beams.append(group[self._group_cursor[g]])
+                self._group_cursor[g] = (self._group_cursor[g] + 1) % len(group)
+            self._measure(beams)
+            self._next_firing += 1

@@ -1,0 +1,211 @@
+"""Sonar beams cast into the static pymunk world.
+
+Geometry: each sonar mount of the :class:`~core.robots.RobotSpec` sits at ``(x_m, y_m)``
+facing ``heading_rad`` in the robot frame about the pose reference point. Here everything
+is re-expressed about the body centre (the pymunk body's origin), which lies
+``body_offset_m`` ahead of the reference point. A beam is ``rays_per_beam`` rays spread
+evenly over the full cone ``sonar_cone_rad`` (one ray on the axis when there is a single
+ray); its true range is the nearest hit of any of its rays, measured from the mount.
+
+The rays go through Chipmunk's segment query. pymunk's public ``segment_query_first``
+builds Python objects for every call, which costs about half of a 10 Hz control cycle's
+budget for 48 rays; so when pymunk's cffi handle is available the rays are cast through it
+directly with preallocated buffers, and the public call is the fallback. Both give the
+same numbers (a test checks it).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pymunk
+
+from core.robots import RobotSpec
+from core.sim.world import OBSTACLE_CATEGORY
+from core.types import BoolArray, FloatArray
+
+__all__ = ["SonarRig", "firing_groups"]
+
+_ALL_CATEGORIES = 0xFFFFFFFF
+
+try:  # pymunk's compiled Chipmunk binding; optional (see the module docstring)
+    from pymunk._chipmunk_cffi import ffi as _ffi
+    from pymunk._chipmunk_cffi import lib as _lib
+
+    _HAVE_CFFI = hasattr(_lib, "cpSpaceSegmentQueryFirst")
+except ImportError:  # pragma: no cover - depends on the installed pymunk
+    _ffi = None
+    _lib = None
+    _HAVE_CFFI = False
+
+
+def firing_groups(spec: RobotSpec) -> list[list[int]]:
+    """The sonar arrays that fire in turn: the front array, then ``spec.rear_sonars``.
+
+    Without a declared rear array the ring is split by index into arrays of eight discs,
+    the size of a P3-AT array.
+    """
+    count = len(spec.sonars)
+    rear = [i for i in spec.rear_sonars if 0 <= i < count]
+    if rear:
+        front = [i for i in range(count) if i not in set(rear)]
+        return [g for g in (front, rear) if g]
+    return [list(range(start, min(start + 8, count))) for start in range(0, count, 8)]
+
+
+class SonarRig:
+    """Casts the beams of one robot's sonar ring for a given body pose."""
+
+    def __init__(
+        self,
+        space: pymunk.Space,
+        spec: RobotSpec,
+        rays_per_beam: int,
+        use_cffi: bool = True,
+    ) -> None:
+        if rays_per_beam < 1:
+            raise ValueError(f"rays_per_beam must be >= 1, got {rays_per_beam}")
+        self._space = space
+        self.beam_count = len(spec.sonars)
+        self.rays_per_beam = rays_per_beam
+        self.max_range_m = spec.sonar_max_range_m
+        self.min_range_m = spec.sonar_min_range_m
+        cone = spec.sonar_cone_rad
+        spread = (
+            [0.0]
+            if rays_per_beam == 1
+            else [cone * (k / (rays_per_beam - 1) - 0.5) for k in range(rays_per_beam)]
+        )
+        # Per beam: mount about the body centre and axis angle (body frame).
+        self.mount_x_m = np.array([s.x_m - spec.body_offset_m for s in spec.sonars])
+        self.mount_y_m = np.array([s.y_m for s in spec.sonars])
+        self.axis_rad = np.array([s.heading_rad for s in spec.sonars])
+        ray_angles = (self.axis_rad[:, None] + np.array(spread)[None, :]).ravel()
+        ray_mx = np.repeat(self.mount_x_m, rays_per_beam)
+        ray_my = np.repeat(self.mount_y_m, rays_per_beam)
+        # One row per ray, body frame: start x, start y, end x, end y (end at maximum range).
+        self._local = np.column_stack(
+            (
+                ray_mx,
+                ray_my,
+                ray_mx + self.max_range_m * np.cos(ray_angles),
+                ray_my + self.max_range_m * np.sin(ray_angles),
+            )
+        )
+        self._axis_list = [float(a) for a in self.axis_rad]
+        # World rows = local rows @ rotation + shift; the rotation acts on both points.
+        self._rotation = np.zeros((4, 4))
+        self._shift = np.zeros(4)
+        self._points = np.zeros_like(self._local)
+        self._all_beams = list(range(self.beam_count))
+        self._filter = pymunk.ShapeFilter(categories=_ALL_CATEGORIES, mask=OBSTACLE_CATEGORY)
+        self._fast = bool(use_cffi and _HAVE_CFFI)
+        self._cffi_state: tuple[Any, ...] = ()
+        if self._fast:
+            assert _ffi is not None
+            # A view of self._points as Chipmunk vectors: [2r] = start, [2r + 1] = end of ray r.
+            vects = _ffi.cast("cpVect *", _ffi.from_buffer(self._points))
+            cfilter = _ffi.new("cpShapeFilter *", (0, _ALL_CATEGORIES, OBSTACLE_CATEGORY))[0]
+            info = _ffi.new("cpSegmentQueryInfo *")
+            # Element references into the buffer, made once: indexing costs per call.
+            ends = [(vects[2 * r], vects[2 * r + 1]) for r in range(self._local.shape[0])]
+            self._cffi_state = (vects, cfilter, info, ends)
+
+    @property
+    def uses_cffi(self) -> bool:
+        return self._fast
+
+    def _place_rays(self, x_m: float, y_m: float, heading_rad: float) -> None:
+        c = math.cos(heading_rad)
+        s = math.sin(heading_rad)
+        rot = self._rotation
+        rot[0, 0] = rot[2, 2] = c
+        rot[0, 1] = rot[2, 3] = s
+        rot[1, 0] = rot[3, 2] = -s
+        rot[1, 1] = rot[3, 3] = c
+        shift = self._shift
+        shift[0] = shift[2] = x_m
+        shift[1] = shift[3] = y_m
+        np.matmul(self._local, rot, out=self._points)
+        self._points += shift
+
+    def _nearest_cffi(
+        self, beams: Sequence[int], want_normals: bool
+    ) -> tuple[list[float], list[tuple[float, float]]]:
+        assert _lib is not None
+        _, cfilter, info, ends = self._cffi_state
+        query = _lib.cpSpaceSegmentQueryFirst
+        space = self._space._space
+        n = self.rays_per_beam
+        alphas: list[float] = []
+        normals: list[tuple[float, float]] = []
+        for b in beams:
+            best = 1.0
+            best_normal = (0.0, 0.0)
+            for start, end in ends[b * n : b * n + n]:
+                query(space, start, end, 0.0, cfilter, info)
+                alpha = info.alpha
+                if alpha < best:
+                    best = alpha
+                    if want_normals:
+                        normal = info.normal
+                        best_normal = (normal.x, normal.y)
+            alphas.append(best)
+            normals.append(best_normal)
+        return alphas, normals
+
+    def _nearest_public(
+        self, beams: Sequence[int]
+    ) -> tuple[list[float], list[tuple[float, float]]]:
+        pts = self._points.tolist()
+        n = self.rays_per_beam
+        alphas: list[float] = []
+        normals: list[tuple[float, float]] = []
+        for b in beams:
+            best = 1.0
+            best_normal = (0.0, 0.0)
+            for r in range(b * n, b * n + n):
+                sx, sy, ex, ey = pts[r]
+                hit = self._space.segment_query_first((sx, sy), (ex, ey), 0.0, self._filter)
+                if hit is not None and hit.alpha < best:
+                    best = hit.alpha
+                    best_normal = (hit.normal.x, hit.normal.y)
+            alphas.append(best)
+            normals.append(best_normal)
+        return alphas, normals
+
+    def measure(
+        self,
+        x_m: float,
+        y_m: float,
+        heading_rad: float,
+        beams: Sequence[int] | None = None,
+        want_incidence: bool = False,
+    ) -> tuple[FloatArray, BoolArray, FloatArray | None]:
+        """True ranges of ``beams`` (all when None) for the body centre at ``(x_m, y_m)``.
+
+        Returns ``(range_m, echo, incidence_rad)`` with one entry per requested beam:
+        the nearest hit's range from the mount (``max_range_m`` without echo), whether
+        anything was hit, and, when asked, the angle between the beam axis and the
+        normal of the surface that gave the nearest hit.
+        """
+        chosen = self._all_beams if beams is None else beams
+        self._place_rays(x_m, y_m, heading_rad)
+        if self._fast:
+            alphas, normals = self._nearest_cffi(chosen, want_incidence)
+        else:
+            alphas, normals = self._nearest_public(chosen)
+        alpha = np.array(alphas)
+        range_m = alpha * self.max_range_m
+        echo = alpha < 1.0
+        if not want_incidence:
+            return range_m, echo, None
+        incidence = []
+        for b, (nx, ny) in zip(chosen, normals, strict=True):
+            axis = self._axis_list[b] + heading_rad
+            cos_inc = abs(math.cos(axis) * nx + math.sin(axis) * ny)
+            incidence.append(math.acos(min(cos_inc, 1.0)))
+        return range_m, echo, np.array(incidence)
