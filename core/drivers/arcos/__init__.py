@@ -1,0 +1,126 @@
+"""ARCOS (Pioneer P3-AT) client-server protocol, sans I/O.
+
+Modules: :mod:`.framing` (envelope, checksum, resynchronising framer), :mod:`.commands`
+(command numbers and argument kinds), :mod:`.packets` (server packets as dataclasses in
+raw units), :mod:`.codec` (encode commands and packets, stream decoders for both
+directions), :mod:`.units` (conversion factors as data, raw <-> SI) and
+:mod:`.odometry` (unwrapping odometry and tracking sonar across SIPs). Nothing here opens
+a port or reads a clock; clients and emulators add the I/O.
+"""
+
+from .codec import (
+    CommandDecoder,
+    PacketDecoder,
+    decode_frame,
+    decode_packet,
+    encode_command,
+    encode_config,
+    encode_controller_reset,
+    encode_encoder,
+    encode_io,
+    encode_packet,
+    encode_sip,
+    encode_sync_reply,
+    encode_unknown,
+)
+from .commands import (
+    COMMAND_SPECS,
+    ArgKind,
+    ClientCommand,
+    Command,
+    CommandSpec,
+    pack_two_bytes,
+    polling_argument,
+    unpack_two_bytes,
+    vel2_argument,
+)
+from .framing import (
+    MAX_SEND_PACKET_BYTES,
+    FramerStats,
+    build_frame,
+    checksum,
+    split_frame,
+)
+from .odometry import OdometryTracker, SonarBank, sign_extend, unwrap_delta
+from .packets import (
+    ConfigPacket,
+    ControllerReset,
+    EncoderPacket,
+    IOPacket,
+    MalformedPacket,
+    Packet,
+    PacketType,
+    SonarReading,
+    StandardSIP,
+    SyncReply,
+    UnknownPacket,
+)
+from .units import (
+    ArcosParams,
+    SipState,
+    arcos_subclasses,
+    heading_units,
+    load_arcos_params,
+    position_units,
+    range_units,
+    rot_vel_units,
+    sip_state,
+    sonar_range_m,
+    wheel_velocity_units,
+)
+
+__all__ = [
+    "COMMAND_SPECS",
+    "MAX_SEND_PACKET_BYTES",
+    "ArcosParams",
+    "ArgKind",
+    "ClientCommand",
+    "Command",
+    "CommandDecoder",
+    "CommandSpec",
+    "ConfigPacket",
+    "ControllerReset",
+    "EncoderPacket",
+    "FramerStats",
+    "IOPacket",
+    "MalformedPacket",
+    "OdometryTracker",
+    "Packet",
+    "PacketDecoder",
+    "PacketType",
+    "SipState",
+    "SonarBank",
+    "SonarReading",
+    "StandardSIP",
+    "SyncReply",
+    "UnknownPacket",
+    "arcos_subclasses",
+    "build_frame",
+    "checksum",
+    "decode_frame",
+    "decode_packet",
+    "encode_command",
+    "encode_config",
+    "encode_controller_reset",
+    "encode_encoder",
+    "encode_io",
+    "encode_packet",
+    "encode_sip",
+    "encode_sync_reply",
+    "encode_unknown",
+    "heading_units",
+    "load_arcos_params",
+    "pack_two_bytes",
+    "polling_argument",
+    "position_units",
+    "range_units",
+    "rot_vel_units",
+    "sign_extend",
+    "sip_state",
+    "sonar_range_m",
+    "split_frame",
+    "unpack_two_bytes",
+    "unwrap_delta",
+    "vel2_argument",
+    "wheel_velocity_units",
+]
