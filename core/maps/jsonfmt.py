@@ -6,9 +6,11 @@ radians) and then checks the cross-field rules (:mod:`core.maps.validate`); ever
 found is reported together in one :class:`~core.maps.errors.MapFormatError`.
 
 ``map_to_dict`` writes what the model holds (so rectangles come back as polygons) and is an
-exact inverse: ``map_from_dict(map_to_dict(m)) == m`` for any map the reader produced,
-including headings, because the degrees written are chosen to convert back to the very same
-radians. ``Map.extras`` is not part of the format and is not written.
+exact inverse: ``map_from_dict(map_to_dict(m)) == m`` for any map the reader produced. For
+headings the degrees written are the shortest decimal that converts back to the very same
+radians; a heading set in radians elsewhere (``atan2``, a UI) may have no such degree value,
+because doubles near 180 are sparser than 1/57.3 of those near pi, and then comes back within
+one ulp. ``Map.extras`` is not part of the format and is not written.
 """
 
 from __future__ import annotations
@@ -110,18 +112,16 @@ def _obstacle(
 
 
 def _heading_deg(heading_rad: float) -> float:
-    """Degrees that read back as exactly ``heading_rad``, as short as possible."""
+    """Degrees that read back as ``heading_rad``: exactly when possible, shortest first."""
     deg = math.degrees(heading_rad)
     for digits in range(16):
         candidate = round(deg, digits)
         if math.radians(candidate) == heading_rad:
             return candidate
-    candidate = deg
-    for _ in range(8):  # a few ulps either side; radians() is monotonic
+    # radians() is monotonic: try the neighbours of the direct conversion.
+    for candidate in (math.nextafter(deg, -math.inf), math.nextafter(deg, math.inf)):
         if math.radians(candidate) == heading_rad:
             return candidate
-        target = math.inf if math.radians(candidate) < heading_rad else -math.inf
-        candidate = math.nextafter(candidate, target)
     return deg
 
 

@@ -66,8 +66,8 @@ def stage_map_from_dark(
     """The map of an obstacle mask ``dark[row, column]`` (row 0 at the top)."""
     if (size_m is None) == (resolution_m is None):
         raise MapFormatError(
-            "a bitmap has no size in metres; give exactly one of "
-            "--size WxH (metres, e.g. --size 16x16) or --resolution M (metres per pixel); "
+            "a bitmap has no size in metres: pass --size WxH (metres, e.g. --size 16x16) "
+            "or --resolution M (metres per pixel), exactly one of them; "
             "in Python size_m=(w, h) or resolution_m=m",
             source=source_label,
         )
