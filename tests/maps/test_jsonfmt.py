@@ -352,3 +352,12 @@ def test_all_problems_are_reported_at_once() -> None:
 def test_a_document_must_be_an_object() -> None:
     with pytest.raises(MapFormatError, match=r"must be a JSON object \{\.\.\.\}, got list"):
         map_from_dict([1, 2])  # type: ignore[arg-type]
+
+
+def test_the_documented_example_is_a_valid_map() -> None:
+    doc_path = Path(__file__).resolve().parents[2] / "docs" / "map-format.md"
+    text = doc_path.read_text()
+    example = text.split("```json\n", 1)[1].split("```", 1)[0]
+    m = map_from_dict(json.loads(example))
+    assert m.name == "corridor" and len(m.obstacles) == 4
+    assert [(s.name, g.name) for s, g in m.scenario_pairs()] == [("west", "east")]
