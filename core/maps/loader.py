@@ -16,8 +16,10 @@ All failures raise :class:`~core.maps.errors.MapFormatError` (a missing file the
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
+from types import MappingProxyType
 
 from core.maps.aria_map import import_aria_map
 from core.maps.errors import MapFileNotFoundError, MapFormatError
@@ -29,14 +31,16 @@ from core.maps.validate import validate_map
 
 __all__ = ["SUPPORTED_SUFFIXES", "load_map", "load_map_json", "save_map_json"]
 
-SUPPORTED_SUFFIXES = {
-    ".json": "nfnav JSON map",
-    ".png": "Stage bitmap (needs a size or resolution)",
-    ".pgm": "Stage bitmap (needs a size or resolution)",
-    ".yaml": "ROS map_server YAML",
-    ".yml": "ROS map_server YAML",
-    ".map": "ARIA 2D-Map",
-}
+SUPPORTED_SUFFIXES: Mapping[str, str] = MappingProxyType(
+    {
+        ".json": "nfnav JSON map",
+        ".png": "Stage bitmap (needs a size or resolution)",
+        ".pgm": "Stage bitmap (needs a size or resolution)",
+        ".yaml": "ROS map_server YAML",
+        ".yml": "ROS map_server YAML",
+        ".map": "ARIA 2D-Map",
+    }
+)
 
 
 def load_map_json(path: str | Path) -> Map:
