@@ -1,0 +1,144 @@
+"""Sensor calibration: magnetometer hard iron and accelerometer bias/scale (thesis 4.2.1-4.2.2).
+
+Hard iron (4 parameters, linear least squares, eqs 4.4-4.9). A magnetometer reading B_p (body
+frame, µT) of a hard-iron-offset sensor lies on a sphere (B_p - V)ᵀ(B_p - V) = B², V the offset,
+B the local field magnitude. Expanding gives one linear equation per sample,
+
+    X β = Y,   X rows [B_x, B_y, B_z, 1],  Y = B_x² + B_y² + B_z²,
+    β = [2V_x, 2V_y, 2V_z, B² - |V|²],   β = (XᵀX)⁻¹ XᵀY,
+
+solved here with ``numpy.linalg.lstsq`` (same minimiser, better conditioned than forming XᵀX).
+The fit error is the RMS of |m - V| - B over the samples (µT). A fit is refused with
+:class:`~core.loc.errors.CalibrationError` when there are too few samples, when they do not
+span three dimensions (a sensor turned about one axis only leaves the sphere undetermined), or
+when the error exceeds a threshold. Soft iron is not modelled (the thesis does not either).
+
+Accelerometer (per axis, thesis 4.2.1): with readings ``z_up`` (axis pointing up) and
+``z_down`` (axis pointing down) in m/s², S_a = (z_down - z_up - 2g) / (2g) and the bias is the
+mean of the two; a corrected reading is (raw - bias) / (1 + S_a).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.loc.errors import CalibrationError
+from core.types import FloatArray
+
+__all__ = [
+    "AccelAxisCalibration",
+    "HardIronCalibration",
+    "HardIronFitParams",
+    "accel_bias_scale",
+    "fit_hard_iron",
+]
+
+STANDARD_GRAVITY_MPS2 = 9.80665
+
+
+@dataclass(frozen=True, slots=True)
+class HardIronFitParams:
+    """When to refuse a fit: sample count, spread (µT) and the RMS error limit (µT).
+
+    ``min_spread_ratio`` is the smallest singular value of the centred samples relative to the
+    largest: below it the samples are (nearly) planar or collinear.
+    """
+
+    min_samples: int = 8
+    min_spread_ratio: float = 0.05
+    max_rms_error_ut: float = 2.5
+
+
+@dataclass(frozen=True, slots=True)
+class HardIronCalibration:
+    """Offset V (µT, body frame), field magnitude B (µT), RMS fit error (µT), sample count."""
+
+    offset_ut: tuple[float, float, float]
+    field_ut: float
+    rms_error_ut: float
+    n_samples: int
+
+    def apply(self, mag_ut: FloatArray) -> FloatArray:
+        """Remove the offset from one reading (3,) or many (n, 3)."""
+        corrected: FloatArray = np.asarray(mag_ut, dtype=np.float64) - np.asarray(self.offset_ut)
+        return corrected
+
+
+def fit_hard_iron(
+    samples_ut: FloatArray, params: HardIronFitParams | None = None
+) -> HardIronCalibration:
+    """Fit V and B to magnetometer samples (n, 3); raise CalibrationError on bad data."""
+    params = params or HardIronFitParams()
+    m = np.asarray(samples_ut, dtype=np.float64)
+    if m.ndim != 2 or m.shape[1] != 3:
+        raise CalibrationError(f"hard-iron fit needs an (n, 3) array of readings, got {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise CalibrationError("hard-iron fit: the samples contain NaN or inf; drop them first")
+    n = m.shape[0]
+    if n < params.min_samples:
+        raise CalibrationError(
+            f"hard-iron fit needs at least {params.min_samples} samples, got {n}: "
+            "record more readings while turning the sensor through many orientations"
+        )
+    singular = np.linalg.svd(m - m.mean(axis=0), compute_uv=False)
+    if singular[0] <= 0.0 or singular[-1] / singular[0] < params.min_spread_ratio:
+        raise CalibrationError(
+            "hard-iron fit: the samples do not span three dimensions (spread ratio "
+            f"{singular[-1] / max(singular[0], 1e-300):.3g} < {params.min_spread_ratio}); "
+            "turn the sensor about all three axes, not only in one plane"
+        )
+    X = np.column_stack([m, np.ones(n)])
+    Y = np.sum(m * m, axis=1)
+    beta, *_ = np.linalg.lstsq(X, Y, rcond=None)
+    offset = 0.5 * beta[:3]
+    field_sq = float(beta[3] + offset @ offset)
+    if field_sq <= 0.0:
+        raise CalibrationError("hard-iron fit: no sphere fits these samples (B² <= 0)")
+    field = float(np.sqrt(field_sq))
+    residuals = np.linalg.norm(m - offset, axis=1) - field
+    rms = float(np.sqrt(np.mean(residuals**2)))
+    if rms > params.max_rms_error_ut:
+        raise CalibrationError(
+            f"hard-iron fit error {rms:.3g} µT exceeds {params.max_rms_error_ut} µT: the "
+            "readings are not on one sphere (magnetic disturbance nearby, soft iron, or a "
+            "moving offset); recalibrate away from metal"
+        )
+    return HardIronCalibration(
+        offset_ut=(float(offset[0]), float(offset[1]), float(offset[2])),
+        field_ut=field,
+        rms_error_ut=rms,
+        n_samples=n,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class AccelAxisCalibration:
+    """Bias (m/s²) and scale-factor error S_a (dimensionless) of one accelerometer axis."""
+
+    bias_mps2: float
+    scale_factor: float
+
+    def apply(self, raw_mps2: float) -> float:
+        return (raw_mps2 - self.bias_mps2) / (1.0 + self.scale_factor)
+
+
+def accel_bias_scale(
+    z_up_mps2: float, z_down_mps2: float, gravity_mps2: float = STANDARD_GRAVITY_MPS2
+) -> AccelAxisCalibration:
+    """S_a = (z_down - z_up - 2g) / (2g), bias = (z_down + z_up) / 2.
+
+    ``z_down`` is the reading with the axis pointing down (about +g in this project's
+    convention), ``z_up`` with it pointing up (about -g).
+    """
+    if not z_down_mps2 > z_up_mps2:
+        raise CalibrationError(
+            f"accelerometer calibration: z_down ({z_down_mps2}) must exceed z_up ({z_up_mps2}); "
+            "check that the two readings are not swapped"
+        )
+    two_g = 2.0 * gravity_mps2
+    return AccelAxisCalibration(
+        bias_mps2=0.5 * (z_down_mps2 + z_up_mps2),
+        scale_factor=(z_down_mps2 - z_up_mps2 - two_g) / two_g,
+    )
