@@ -63,7 +63,9 @@ class SonarNoise:
             raise ValueError(f"dropout probability must be in [0, 1], got {self.dropout_prob}")
         limit = self.specular_max_incidence_rad
         if limit is not None and not 0.0 <= limit <= 0.5 * math.pi:
-            raise ValueError(f"specular incidence limit must be in [0, 90] deg, got {limit} rad")
+            raise ValueError(
+                f"specular incidence limit must be in [0, 90] deg, got {math.degrees(limit):g} deg"
+            )
 
     @property
     def uses_gaussian(self) -> bool:
@@ -125,7 +127,7 @@ def parse_noise(spec: str) -> SonarNoise:
     try:
         return SonarNoise(kind, sigma, dropout, specular)
     except ValueError as err:
-        raise ValueError(f"bad noise spec {spec!r}: {err}") from None
+        raise ValueError(f"bad noise spec {spec!r}: {err}; {_FORMS}") from None
 
 
 def apply_noise(

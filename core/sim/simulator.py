@@ -88,6 +88,7 @@ class PhysicsTuning:
     solver_iterations: int = 20
     drive_accel_mps2: float = 30.0
     drive_yaw_accel_radps2: float = 300.0
+    contact_release_s: float = 0.1
 
 
 @dataclass(frozen=True, slots=True)
@@ -204,6 +205,8 @@ class Simulator:
         self._drive.reset()
         self._touching = 0
         self._collisions = 0
+        self._in_episode = False
+        self._last_contact_tick = 0
         self._ticks = 0
         self._carry_s = 0.0
         self._rng = np.random.default_rng(self._config.seed)
@@ -215,12 +218,22 @@ class Simulator:
     # -- contacts -----------------------------------------------------------------------
 
     def _on_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-        if self._touching == 0:
+        if not self._in_episode:
             self._collisions += 1
+            self._in_episode = True
         self._touching += 1
 
     def _on_separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self._touching = max(0, self._touching - 1)
+        self._last_contact_tick = self._ticks
+
+    def _update_episode(self) -> None:
+        if self._touching > 0:
+            self._last_contact_tick = self._ticks
+        elif (self._ticks - self._last_contact_tick) * self._dt_s >= (
+            self._tuning.contact_release_s - _TIME_EPS_S
+        ):
+            self._in_episode = False
 
     # -- public API ---------------------------------------------------------------------
 
@@ -242,6 +255,8 @@ class Simulator:
             control.angular_velocity = drive.turn_rate_radps
             space.step(dt)
             self._ticks += 1
+            if self._in_episode:
+                self._update_episode()
             if firing:
                 self._fire_due()
 
@@ -317,7 +332,7 @@ class Simulator:
 
     @property
     def wheel_speed_mps(self) -> float:
-        """Speed the drive turns the wheels at (what encoders see, even against a wall)."""
+        """The drive's speed set-point (it keeps its value while a wall holds the robot)."""
         return self._drive.speed_mps
 
     @property
@@ -327,11 +342,15 @@ class Simulator:
 
     @property
     def collisions(self) -> int:
-        """Distinct contact episodes since the last reset (a contact begun while free)."""
+        """Contact episodes since the last reset: contacts begun after being free.
+
+        "Free" means out of contact for at least ``PhysicsTuning.contact_release_s``.
+        """
         return self._collisions
 
     @property
     def in_contact(self) -> bool:
+        """True while the footprint touches an obstacle."""
         return self._touching > 0
 
     def clearance_m(self) -> float:

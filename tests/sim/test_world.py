@@ -1,0 +1,106 @@
+"""Static geometry from maps: convex pieces, shapes per obstacle kind, boundary walls."""
+
+from __future__ import annotations
+
+import math
+
+import pymunk
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from core.maps.model import Obstacle, rectangle
+from core.sim.world import (
+    OBSTACLE_CATEGORY,
+    OBSTACLE_COLLISION_TYPE,
+    build_static_shapes,
+    convex_pieces,
+    ear_clip,
+    polygon_area,
+)
+from tests.sim.conftest import open_map
+
+U_SHAPE = [(0.0, 0.0), (3.0, 0.0), (3.0, 3.0), (2.0, 3.0), (2.0, 1.0), (1.0, 1.0), (1.0, 3.0)]
+U_SHAPE.append((0.0, 3.0))
+
+
+def _is_convex_ccw(points: list[tuple[float, float]]) -> bool:
+    n = len(points)
+    for i in range(n):
+        (ax, ay), (bx, by), (cx, cy) = points[i], points[(i + 1) % n], points[(i + 2) % n]
+        if (bx - ax) * (cy - ay) - (by - ay) * (cx - ax) < -1e-12:
+            return False
+    return True
+
+
+def test_convex_polygon_is_kept_whole_and_turned_counter_clockwise() -> None:
+    clockwise = [(0.0, 0.0), (0.0, 1.0), (2.0, 1.0), (2.0, 0.0)]
+    pieces = convex_pieces(clockwise)
+    assert len(pieces) == 1
+    assert polygon_area(pieces[0]) == pytest.approx(2.0)
+
+
+def test_u_shape_splits_into_convex_pieces_of_the_same_area() -> None:
+    pieces = convex_pieces(U_SHAPE)
+    assert len(pieces) >= 3
+    assert all(_is_convex_ccw(p) for p in pieces)
+    assert sum(polygon_area(p) for p in pieces) == pytest.approx(polygon_area(U_SHAPE))
+
+
+def test_ear_clipping_covers_the_polygon() -> None:
+    triangles = ear_clip(U_SHAPE)
+    assert len(triangles) == len(U_SHAPE) - 2
+    assert sum(polygon_area(t) for t in triangles) == pytest.approx(polygon_area(U_SHAPE))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.floats(0.3, 2.0), min_size=5, max_size=12),
+)
+def test_star_shaped_polygons_decompose_without_losing_area(radii: list[float]) -> None:
+    n = len(radii)
+    ring = [
+        (r * math.cos(2 * math.pi * k / n), r * math.sin(2 * math.pi * k / n))
+        for k, r in enumerate(radii)
+    ]
+    pieces = convex_pieces(ring)
+    assert all(_is_convex_ccw(p) for p in pieces)
+    assert sum(polygon_area(p) for p in pieces) == pytest.approx(polygon_area(ring), rel=1e-6)
+
+
+def test_degenerate_polygons_give_no_shapes() -> None:
+    assert convex_pieces([(0.0, 0.0), (1.0, 0.0)]) == []
+    assert convex_pieces([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]) == []
+
+
+def test_every_obstacle_kind_becomes_tagged_static_shapes() -> None:
+    space = pymunk.Space()
+    world = open_map(
+        rectangle(1.0, 1.0, 2.0, 2.0),
+        Obstacle("polygon", tuple(U_SHAPE)),
+        Obstacle("polyline", ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0)), thickness_m=0.1),
+        Obstacle("circle", ((5.0, 5.0),), radius_m=0.4),
+    )
+    shapes = build_static_shapes(space.static_body, world)
+    polys = [s for s in shapes if isinstance(s, pymunk.Poly)]
+    segments = [s for s in shapes if isinstance(s, pymunk.Segment)]
+    circles = [s for s in shapes if isinstance(s, pymunk.Circle)]
+    assert len(segments) == 2 and all(s.radius == pytest.approx(0.05) for s in segments)
+    assert len(circles) == 1 and circles[0].offset == (5.0, 5.0)
+    # one rectangle, >= 3 U pieces, 4 boundary boxes
+    assert len(polys) >= 1 + 3 + 4
+    assert all(s.collision_type == OBSTACLE_COLLISION_TYPE for s in shapes)
+    assert all(s.filter.categories == OBSTACLE_CATEGORY for s in shapes)
+
+
+def test_boundary_walls_only_when_asked() -> None:
+    space = pymunk.Space()
+    with_walls = build_static_shapes(space.static_body, open_map(walls=True))
+    without = build_static_shapes(space.static_body, open_map(walls=False))
+    assert len(with_walls) == 4
+    assert without == []
+    space.add(*with_walls)
+    inside = space.point_query_nearest((0.0, 0.0), 0.0, pymunk.ShapeFilter())
+    outside = space.point_query_nearest((10.5, 0.0), 0.0, pymunk.ShapeFilter())
+    assert inside is None
+    assert outside is not None
