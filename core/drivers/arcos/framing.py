@@ -103,6 +103,7 @@ class FramerStats:
 
     ``packets``: frames with a good checksum handed out. ``bad_checksum``: candidate frames
     rejected for their checksum. ``bad_count``: headers followed by a count below 3.
+    ``truncated``: incomplete frames abandoned by :meth:`Framer.flush`.
     ``garbage_bytes``: every byte thrown away while hunting for a header, including the
     bytes of rejected frames. ``malformed``: good frames whose payload did not fit their
     type (still handed out, as a malformed packet). Every byte fed is either in a
@@ -112,6 +113,7 @@ class FramerStats:
     packets: int = 0
     bad_checksum: int = 0
     bad_count: int = 0
+    truncated: int = 0
     garbage_bytes: int = 0
     malformed: int = 0
 
@@ -129,6 +131,7 @@ class Framer:
         self._packets = 0
         self._bad_checksum = 0
         self._bad_count = 0
+        self._truncated = 0
         self._garbage = 0
         self._malformed = 0
 
@@ -138,6 +141,7 @@ class Framer:
             packets=self._packets,
             bad_checksum=self._bad_checksum,
             bad_count=self._bad_count,
+            truncated=self._truncated,
             garbage_bytes=self._garbage,
             malformed=self._malformed,
         )
@@ -182,6 +186,7 @@ class Framer:
                 self._skip(start)
             if len(buf) < 3:
                 if final:
+                    self._truncated += 1
                     self._skip(len(buf))
                 break
             count = buf[2]
@@ -194,6 +199,7 @@ class Framer:
                 if not final:
                     break
                 # Quiet line: this frame will never complete; look for a header inside it.
+                self._truncated += 1
                 self._skip(1)
                 continue
             body = bytes(buf[3 : end - 2])
