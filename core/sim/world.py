@@ -8,6 +8,9 @@ Every obstacle becomes one or more shapes on the space's static body, in world m
 - ``polyline`` -> one ``Segment`` per leg with radius ``thickness_m / 2`` (capsules, so the
   joints between legs are round and have no gaps);
 - ``circle`` -> a ``Circle`` of ``radius_m`` at ``points[0]``;
+- axis-aligned rectangles that touch along a full side (the cells of a bitmap import) are
+  first merged into larger boxes: the same solid region with a tenth of the shapes, which
+  keeps rays and contacts cheap, and no internal seams for the robot to snag on;
 - ``boundary_walls`` -> four boxes just outside the bounds. They are thick on purpose
   (``BOUNDARY_THICKNESS_M``) so no speed and timestep can carry the robot through them.
 
@@ -38,6 +41,7 @@ __all__ = [
     "build_static_shapes",
     "convex_pieces",
     "ear_clip",
+    "merge_boxes",
     "polygon_area",
 ]
 
@@ -49,6 +53,9 @@ ROBOT_CATEGORY: Final = 0b10
 BOUNDARY_THICKNESS_M: Final = 1.0
 
 _AREA_REL_TOL = 1e-6
+_SNAP_M = 1e-9  # coordinates this close count as the same edge when merging boxes
+
+Box = tuple[float, float, float, float]  # xmin, ymin, xmax, ymax
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,6 +149,54 @@ def convex_pieces(points: Sequence[Point]) -> list[list[Point]]:
     return [list(t) for t in ear_clip(ring)]
 
 
+def _as_box(obstacle: Obstacle) -> Box | None:
+    """The box of an axis-aligned rectangle polygon, else None."""
+    if obstacle.kind != "polygon" or len(obstacle.points) != 4:
+        return None
+    pts = obstacle.points
+    for i in range(4):
+        (ax, ay), (bx, by) = pts[i], pts[(i + 1) % 4]
+        if ax != bx and ay != by:
+            return None
+    xs = sorted({p[0] for p in pts})
+    ys = sorted({p[1] for p in pts})
+    if len(xs) != 2 or len(ys) != 2:
+        return None
+    return (xs[0], ys[0], xs[1], ys[1])
+
+
+def _merge_runs(boxes: list[Box], axis: int) -> list[Box]:
+    """Merge boxes sharing their extent across ``axis`` and touching along ``axis``."""
+    lo, hi = axis, axis + 2
+    across_lo, across_hi = 1 - axis, 3 - axis
+    ordered = sorted(boxes, key=lambda b: (b[across_lo], b[across_hi], b[lo]))
+    merged: list[Box] = []
+    for box in ordered:
+        if merged:
+            last = merged[-1]
+            same_band = (
+                abs(last[across_lo] - box[across_lo]) <= _SNAP_M
+                and abs(last[across_hi] - box[across_hi]) <= _SNAP_M
+            )
+            if same_band and box[lo] <= last[hi] + _SNAP_M:
+                grown = list(last)
+                grown[hi] = max(last[hi], box[hi])
+                merged[-1] = (grown[0], grown[1], grown[2], grown[3])
+                continue
+        merged.append(box)
+    return merged
+
+
+def merge_boxes(boxes: list[Box]) -> list[Box]:
+    """Fewer boxes covering the same region: rows into strips, then strips into blocks."""
+    return _merge_runs(_merge_runs(boxes, axis=0), axis=1)
+
+
+def _box_shape(body: pymunk.Body, box: Box) -> pymunk.Shape:
+    x0, y0, x1, y1 = box
+    return pymunk.Poly(body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+
+
 def _obstacle_shapes(body: pymunk.Body, obstacle: Obstacle) -> list[pymunk.Shape]:
     if obstacle.kind == "polygon":
         return [pymunk.Poly(body, piece) for piece in convex_pieces(obstacle.points)]
@@ -167,16 +222,28 @@ def _boundary_shapes(body: pymunk.Body, world_map: Map) -> list[pymunk.Shape]:
         (b.xmin_m - t, b.ymin_m, b.xmin_m, b.ymax_m),  # west
         (b.xmax_m, b.ymin_m, b.xmax_m + t, b.ymax_m),  # east
     )
-    return [pymunk.Poly(body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]) for x0, y0, x1, y1 in boxes]
+    return [_box_shape(body, box) for box in boxes]
 
 
 def build_static_shapes(
-    body: pymunk.Body, world_map: Map, surface: SurfaceModel = SurfaceModel()
+    body: pymunk.Body,
+    world_map: Map,
+    surface: SurfaceModel = SurfaceModel(),
+    merge: bool = True,
 ) -> list[pymunk.Shape]:
-    """All static shapes of ``world_map`` attached to ``body`` (not yet added to a space)."""
+    """All static shapes of ``world_map`` attached to ``body`` (not yet added to a space).
+
+    ``merge=False`` keeps one shape per rectangle (for comparisons).
+    """
     shapes: list[pymunk.Shape] = []
+    boxes: list[Box] = []
     for obstacle in world_map.obstacles:
-        shapes.extend(_obstacle_shapes(body, obstacle))
+        box = _as_box(obstacle) if merge else None
+        if box is not None:
+            boxes.append(box)
+        else:
+            shapes.extend(_obstacle_shapes(body, obstacle))
+    shapes.extend(_box_shape(body, box) for box in merge_boxes(boxes))
     if world_map.boundary_walls:
         shapes.extend(_boundary_shapes(body, world_map))
     obstacle_filter = pymunk.ShapeFilter(categories=OBSTACLE_CATEGORY)

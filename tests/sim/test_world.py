@@ -4,18 +4,22 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pymunk
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from core.maps.model import Obstacle, rectangle
+from core.robots import RobotSpec
+from core.sim.sonar import SonarRig
 from core.sim.world import (
     OBSTACLE_CATEGORY,
     OBSTACLE_COLLISION_TYPE,
     build_static_shapes,
     convex_pieces,
     ear_clip,
+    merge_boxes,
     polygon_area,
 )
 from tests.sim.conftest import open_map
@@ -104,3 +108,41 @@ def test_boundary_walls_only_when_asked() -> None:
     outside = space.point_query_nearest((10.5, 0.0), 0.0, pymunk.ShapeFilter())
     assert inside is None
     assert outside is not None
+
+
+def test_raster_cells_merge_into_fewer_boxes_covering_the_same_cells() -> None:
+    rng = np.random.default_rng(4)
+    occupied = rng.random((30, 30)) < 0.35
+    occupied[10, :] = True  # a full wall row and column, as in a bitmap
+    occupied[:, 20] = True
+    cells = [(j * 0.1, i * 0.1, (j + 1) * 0.1, (i + 1) * 0.1) for i, j in np.argwhere(occupied)]
+    merged = merge_boxes(cells)
+    assert len(merged) < 0.6 * len(cells)
+    area = sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in merged)
+    assert area == pytest.approx(len(cells) * 0.01)
+    # Every cell centre is covered, and every merged box is made of occupied cells only.
+    for i in range(30):
+        for j in range(30):
+            cx, cy = (j + 0.5) * 0.1, (i + 0.5) * 0.1
+            inside = any(x0 < cx < x1 and y0 < cy < y1 for x0, y0, x1, y1 in merged)
+            assert inside == bool(occupied[i, j])
+
+
+def test_merged_and_unmerged_worlds_read_the_same_sonar(p3at: RobotSpec) -> None:
+    rng = np.random.default_rng(9)
+    occupied = rng.random((80, 80)) < 0.08
+    occupied[35:45, 35:45] = False
+    cells = tuple(
+        rectangle(-4 + j * 0.1, -4 + i * 0.1, -4 + (j + 1) * 0.1, -4 + (i + 1) * 0.1)
+        for i, j in np.argwhere(occupied)
+    )
+    world = open_map(*cells, half_size_m=4.0)
+    rigs = []
+    for merge in (True, False):
+        space = pymunk.Space()
+        space.add(*build_static_shapes(space.static_body, world, merge=merge))
+        rigs.append(SonarRig(space, p3at, 3))
+    for heading in np.linspace(-3.0, 3.0, 12):
+        merged, _, _ = rigs[0].measure(0.0, 0.0, float(heading))
+        single, _, _ = rigs[1].measure(0.0, 0.0, float(heading))
+        np.testing.assert_allclose(merged, single, atol=1e-9)
