@@ -5,8 +5,9 @@ comes to the obstacles (for metrics); ``parse_noise`` reads the noise settings' 
 """
 
 from core.sim.clearance import ClearanceProbe, footprint_clearance
+from core.sim.config import PhysicsTuning, SimConfig, SimSnapshot, SonarScan
 from core.sim.noise import SonarNoise, parse_noise
-from core.sim.simulator import PhysicsTuning, SimConfig, SimSnapshot, Simulator, SonarScan
+from core.sim.simulator import Simulator
 
 __all__ = [
     "ClearanceProbe",

@@ -36,6 +36,12 @@ def _clamp(value: float, limit: float) -> float:
     return max(-limit, min(limit, value))
 
 
+def _finite(value: float) -> float:
+    """A non-finite command component means "don't move": never let NaN reach the wheels."""
+    number = float(value)
+    return number if math.isfinite(number) else 0.0
+
+
 class DriveModel:
     """Wheel-level state of one robot, advanced in fixed substeps."""
 
@@ -81,19 +87,18 @@ class DriveModel:
 
     def set_command(self, command: Command) -> None:
         """Take a new command; it holds until the next one."""
-        speed = _clamp(float(command.speed_mps), self._max_speed_mps)
-        self._target_speed_mps = speed
+        speed = _finite(command.speed_mps)
+        turn_rate = _finite(command.turn_rate_radps)
+        self._target_speed_mps = _clamp(speed, self._max_speed_mps)
         if not self._ackermann:
-            self._target_turn_rate_radps = _clamp(
-                float(command.turn_rate_radps), self._max_turn_rate_radps
-            )
+            self._target_turn_rate_radps = _clamp(turn_rate, self._max_turn_rate_radps)
             return
         if command.steering_rad is not None:
-            steering = float(command.steering_rad)
-        elif abs(command.speed_mps) < _STILL_SPEED_MPS:
+            steering = _finite(command.steering_rad)
+        elif abs(speed) < _STILL_SPEED_MPS:
             steering = 0.0
         else:
-            steering = math.atan(command.turn_rate_radps * self._wheelbase_m / command.speed_mps)
+            steering = math.atan(turn_rate * self._wheelbase_m / speed)
         self.steering_rad = _clamp(steering, self._max_steering_rad)
 
     def advance(self, dt_s: float) -> None:

@@ -27,7 +27,6 @@ complete (all fresh).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
@@ -35,86 +34,22 @@ import pymunk
 from core.maps.model import Map
 from core.robots import RobotSpec
 from core.sim.clearance import ClearanceProbe
+from core.sim.config import PhysicsTuning, SimConfig, SimSnapshot, SonarScan
 from core.sim.drive import DriveModel
-from core.sim.noise import SonarNoise, apply_noise
+from core.sim.noise import apply_noise
 from core.sim.sonar import SonarRig, firing_groups
 from core.sim.world import (
     OBSTACLE_CATEGORY,
     OBSTACLE_COLLISION_TYPE,
     ROBOT_CATEGORY,
     ROBOT_COLLISION_TYPE,
-    SurfaceModel,
     build_static_shapes,
 )
-from core.types import BoolArray, Command, FloatArray, Pose2D, wrap_angle
+from core.types import Command, Pose2D, wrap_angle
 
 __all__ = ["PhysicsTuning", "SimConfig", "SimSnapshot", "Simulator", "SonarScan"]
 
 _TIME_EPS_S = 1e-9
-
-
-@dataclass(frozen=True, slots=True)
-class SimConfig:
-    """Run settings: physics substep (s), rays per sonar beam, noise, firing order, seed."""
-
-    physics_dt_s: float = 0.02
-    rays_per_beam: int = 3
-    noise: SonarNoise = field(default_factory=SonarNoise)
-    firing_order: bool = False
-    firing_period_s: float = 0.04
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        if not self.physics_dt_s > 0.0:
-            raise ValueError(f"physics_dt_s must be > 0, got {self.physics_dt_s}")
-        if self.rays_per_beam < 1:
-            raise ValueError(f"rays_per_beam must be >= 1, got {self.rays_per_beam}")
-        if not self.firing_period_s > 0.0:
-            raise ValueError(f"firing_period_s must be > 0, got {self.firing_period_s}")
-
-
-@dataclass(frozen=True, slots=True)
-class PhysicsTuning:
-    """Contact and drive-coupling constants (SI). The defaults suit robots of 5-50 kg.
-
-    ``drive_accel_mps2`` and ``drive_yaw_accel_radps2`` bound the force and torque the drive
-    may apply (as accelerations of the robot's own mass and inertia): well above what the
-    drive model asks in free space, small beside the contact's resistance.
-    """
-
-    robot_friction: float = 0.3
-    surface: SurfaceModel = field(default_factory=SurfaceModel)
-    collision_slop_m: float = 0.002
-    solver_iterations: int = 20
-    drive_accel_mps2: float = 30.0
-    drive_yaw_accel_radps2: float = 300.0
-    contact_release_s: float = 0.1
-
-
-@dataclass(frozen=True, slots=True)
-class SonarScan:
-    """Sonar readings at ``time_s``: ``ranges_m[i]`` of sonar ``i``, ``fresh[i]`` if new."""
-
-    time_s: float
-    ranges_m: FloatArray
-    fresh: BoolArray
-
-
-@dataclass(frozen=True, slots=True)
-class SimSnapshot:
-    """Everything a renderer needs, in world coordinates (m, rad)."""
-
-    time_s: float
-    pose: Pose2D
-    speed_mps: float
-    turn_rate_radps: float
-    steering_rad: float
-    footprint: tuple[tuple[float, float], ...]
-    sonar_origins: tuple[tuple[float, float], ...]
-    sonar_ranges_m: tuple[float, ...]
-    sonar_headings_rad: tuple[float, ...]
-    collisions: int
-    in_contact: bool
 
 
 class Simulator:
@@ -125,9 +60,9 @@ class Simulator:
         world_map: Map,
         robot: RobotSpec,
         start: Pose2D,
-        config: SimConfig = SimConfig(),
+        config: SimConfig = SimConfig(),  # noqa: B008 - frozen, so sharing it is safe
         *,
-        tuning: PhysicsTuning = PhysicsTuning(),
+        tuning: PhysicsTuning = PhysicsTuning(),  # noqa: B008 - frozen as well
     ) -> None:
         self._spec = robot
         self._config = config
@@ -239,6 +174,8 @@ class Simulator:
 
     def step(self, command: Command, duration_s: float) -> None:
         """Drive with ``command`` for ``duration_s`` seconds of whole physics substeps."""
+        if not (duration_s >= 0.0 and math.isfinite(duration_s)):
+            raise ValueError(f"step duration must be finite and >= 0 s, got {duration_s}")
         dt = self._dt_s
         total = self._carry_s + duration_s
         substeps = max(0, math.floor(total / dt + _TIME_EPS_S))

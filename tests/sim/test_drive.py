@@ -123,3 +123,27 @@ def test_car_body_centre_lies_ahead_of_the_reported_rear_axle(car: RobotSpec) ->
     assert sum(ys) / 4 == pytest.approx(1.0 + car.body_offset_m)
     assert (snap.pose.x_m, snap.pose.y_m) == pytest.approx((2.0, 1.0))
     assert snap.pose.heading_rad == pytest.approx(math.pi / 2)
+
+
+def test_non_finite_commands_do_not_move_the_wheels(p3at: RobotSpec, car: RobotSpec) -> None:
+    for spec in (p3at, car):
+        drive = DriveModel(spec)
+        drive.set_command(Command(math.nan, math.inf, steering_rad=math.nan))
+        for _ in range(10):
+            drive.advance(0.1)
+        assert drive.speed_mps == 0.0
+        assert drive.turn_rate_radps == 0.0
+        assert drive.steering_rad == 0.0
+
+
+def test_step_rejects_negative_durations_and_carries_remainders(p3at: RobotSpec) -> None:
+    sim = Simulator(open_map(), p3at, Pose2D(0.0, 0.0, 0.0), SimConfig(physics_dt_s=0.03))
+    with pytest.raises(ValueError, match="duration"):
+        sim.step(Command.stop(), -0.1)
+    for _ in range(10):
+        sim.step(Command.stop(), 0.1)  # 0.1 s is 3.33 substeps: remainders add up
+    assert sim.time_s == pytest.approx(0.99)
+    sim.step(Command.stop(), 0.01)  # 1.01 s asked: still 33 substeps
+    assert sim.time_s == pytest.approx(0.99)
+    sim.step(Command.stop(), 0.02)  # 1.03 s asked: 34 substeps
+    assert sim.time_s == pytest.approx(1.02)
