@@ -18,10 +18,10 @@ next call so the clock follows the requested time. Chipmunk integrates positions
 velocities solved in the previous substep, so motion lags a command by one substep.
 
 Sonar: without firing order, ``sense()`` measures every disc at the current pose. With it,
-each array fires one disc every ``firing_period_s`` (measured at the end of the substep in
-which it is due); ``sense()`` returns the latest reading of every disc and marks fresh only
-those measured since the previous call. ``reset`` takes a full sweep so the first scan is
-complete (all fresh).
+each array fires one disc every ``firing_period_s``, measured from the pose at the end of
+the substep in which it is due; ``sense()`` returns the latest reading of every disc and
+marks fresh only those fired since the previous call. ``reset`` takes a full sweep so the
+first scan is complete (all fresh).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ from core.sim.world import (
     ROBOT_COLLISION_TYPE,
     build_static_shapes,
 )
-from core.types import Command, Pose2D, wrap_angle
+from core.types import BoolArray, Command, FloatArray, Pose2D, wrap_angle
 
 __all__ = ["PhysicsTuning", "SimConfig", "SimSnapshot", "Simulator", "SonarScan"]
 
@@ -89,6 +89,7 @@ class Simulator:
         self._make_robot()
         self._drive = DriveModel(robot)
         self._rig = SonarRig(space, robot, config.rays_per_beam)
+        self._want_incidence = config.noise.specular_max_incidence_rad is not None
         self._groups = firing_groups(robot)
         count = len(robot.sonars)
         self._ranges = np.full(count, robot.sonar_max_range_m)
@@ -147,7 +148,8 @@ class Simulator:
         self._rng = np.random.default_rng(self._config.seed)
         self._next_firing = 1
         self._group_cursor = [0] * len(self._groups)
-        self._measure(None)
+        self._pending: dict[int, tuple[float, float, float]] = {}
+        self._measure_all()
         self._fresh[:] = True
 
     # -- contacts -----------------------------------------------------------------------
@@ -199,8 +201,10 @@ class Simulator:
 
     def sense(self) -> SonarScan:
         """Sonar readings now (noise applied); see the module docstring for freshness."""
-        if not self._config.firing_order:
-            self._measure(None)
+        if self._config.firing_order:
+            self._resolve_firings()
+        else:
+            self._measure_all()
             self._fresh[:] = True
         scan = SonarScan(self.time_s, self._ranges.copy(), self._fresh.copy())
         if self._config.firing_order:
@@ -297,6 +301,7 @@ class Simulator:
         return self._probe.clearance(self.pose)
 
     def snapshot(self) -> SimSnapshot:
+        self._resolve_firings()
         x, y = self._body.position
         heading = self._body.angle
         c, s = math.cos(heading), math.sin(heading)
@@ -325,39 +330,55 @@ class Simulator:
 
     # -- sonar internals ----------------------------------------------------------------
 
-    def _measure(self, beams: list[int] | None) -> None:
-        noise = self._config.noise
+    def _measure_all(self) -> None:
+        """Measure every disc at the current pose into the latest readings."""
         x, y = self._body.position
         true_m, echo, incidence = self._rig.measure(
-            x,
-            y,
-            self._body.angle,
-            beams,
-            want_incidence=noise.specular_max_incidence_rad is not None,
+            x, y, self._body.angle, want_incidence=self._want_incidence
         )
+        self._ranges[:] = self._noisy(true_m, echo, incidence)
+
+    def _noisy(
+        self, true_m: FloatArray, echo: BoolArray, incidence: FloatArray | None
+    ) -> FloatArray:
         spec = self._spec
-        readings = apply_noise(
+        return apply_noise(
             true_m,
             echo,
             incidence,
-            noise,
+            self._config.noise,
             self._rng,
             spec.sonar_min_range_m,
             spec.sonar_max_range_m,
         )
-        if beams is None:
-            self._ranges[:] = readings
-        else:
-            self._ranges[beams] = readings
-            self._fresh[beams] = True
 
     def _fire_due(self) -> None:
+        """Note the pose of every disc due to fire by now; the rays wait for ``sense``.
+
+        Casting is deferred because a disc's reading depends only on where the robot was
+        when it fired, and one batch per scan is cheaper than one per firing. A disc that
+        fires twice before being read keeps only its latest firing.
+        """
         period = self._config.firing_period_s
         now = self.time_s
+        if self._next_firing * period > now + _TIME_EPS_S:
+            return
+        x, y = self._body.position
+        pose = (float(x), float(y), float(self._body.angle))
         while self._next_firing * period <= now + _TIME_EPS_S:
-            beams = []
             for g, group in enumerate(self._groups):
-                beams.append(group[self._group_cursor[g]])
-                self._group_cursor[g] = (self._group_cursor[g] + 1) % len(group)
-            self._measure(beams)
+                cursor = self._group_cursor[g]
+                self._pending.pop(group[cursor], None)  # keep firing order for the batch
+                self._pending[group[cursor]] = pose
+                self._group_cursor[g] = (cursor + 1) % len(group)
             self._next_firing += 1
+
+    def _resolve_firings(self) -> None:
+        if not self._pending:
+            return
+        beams = list(self._pending)
+        poses = list(self._pending.values())
+        self._pending.clear()
+        true_m, echo, incidence = self._rig.measure_each(beams, poses, self._want_incidence)
+        self._ranges[beams] = self._noisy(true_m, echo, incidence)
+        self._fresh[beams] = True

@@ -96,6 +96,7 @@ class SonarRig:
             )
         )
         self._axis_list = [float(a) for a in self.axis_rad]
+        self._local_rows = [tuple(float(v) for v in row) for row in self._local]
         # World rows = local rows @ rotation + shift; the rotation acts on both points.
         self._rotation = np.zeros((4, 4))
         self._shift = np.zeros(4)
@@ -177,6 +178,42 @@ class SonarRig:
             normals.append(best_normal)
         return alphas, normals
 
+    def _place_beam(self, beam: int, x_m: float, y_m: float, heading_rad: float) -> None:
+        c = math.cos(heading_rad)
+        s = math.sin(heading_rad)
+        pts = self._points
+        n = self.rays_per_beam
+        for r in range(beam * n, beam * n + n):
+            lx0, ly0, lx1, ly1 = self._local_rows[r]
+            pts[r] = (
+                x_m + c * lx0 - s * ly0,
+                y_m + s * lx0 + c * ly0,
+                x_m + c * lx1 - s * ly1,
+                y_m + s * lx1 + c * ly1,
+            )
+
+    def _finish(
+        self,
+        beams: Sequence[int],
+        headings_rad: Sequence[float],
+        want_incidence: bool,
+    ) -> tuple[FloatArray, BoolArray, FloatArray | None]:
+        if self._fast:
+            alphas, normals = self._nearest_cffi(beams, want_incidence)
+        else:
+            alphas, normals = self._nearest_public(beams)
+        alpha = np.array(alphas)
+        range_m = alpha * self.max_range_m
+        echo = alpha < 1.0
+        if not want_incidence:
+            return range_m, echo, None
+        incidence = []
+        for b, heading, (nx, ny) in zip(beams, headings_rad, normals, strict=True):
+            axis = self._axis_list[b] + heading
+            cos_inc = abs(math.cos(axis) * nx + math.sin(axis) * ny)
+            incidence.append(math.acos(min(cos_inc, 1.0)))
+        return range_m, echo, np.array(incidence)
+
     def measure(
         self,
         x_m: float,
@@ -194,18 +231,18 @@ class SonarRig:
         """
         chosen = self._all_beams if beams is None else beams
         self._place_rays(x_m, y_m, heading_rad)
-        if self._fast:
-            alphas, normals = self._nearest_cffi(chosen, want_incidence)
-        else:
-            alphas, normals = self._nearest_public(chosen)
-        alpha = np.array(alphas)
-        range_m = alpha * self.max_range_m
-        echo = alpha < 1.0
-        if not want_incidence:
-            return range_m, echo, None
-        incidence = []
-        for b, (nx, ny) in zip(chosen, normals, strict=True):
-            axis = self._axis_list[b] + heading_rad
-            cos_inc = abs(math.cos(axis) * nx + math.sin(axis) * ny)
-            incidence.append(math.acos(min(cos_inc, 1.0)))
-        return range_m, echo, np.array(incidence)
+        return self._finish(chosen, [heading_rad] * len(chosen), want_incidence)
+
+    def measure_each(
+        self,
+        beams: Sequence[int],
+        poses: Sequence[tuple[float, float, float]],
+        want_incidence: bool = False,
+    ) -> tuple[FloatArray, BoolArray, FloatArray | None]:
+        """Like :meth:`measure`, each beam from its own body pose ``(x_m, y_m, heading_rad)``.
+
+        For discs that fired at different times; cheaper than :meth:`measure` for a few.
+        """
+        for beam, (x_m, y_m, heading_rad) in zip(beams, poses, strict=True):
+            self._place_beam(beam, x_m, y_m, heading_rad)
+        return self._finish(beams, [p[2] for p in poses], want_incidence)

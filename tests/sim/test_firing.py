@@ -77,3 +77,19 @@ def test_snapshot_shows_the_latest_readings(p3at: RobotSpec) -> None:
     assert len(snap.sonar_origins) == len(snap.sonar_headings_rad) == 16
     assert snap.sonar_origins[3] == pytest.approx((p3at.sonars[3].x_m, p3at.sonars[3].y_m))
     assert snap.sonar_headings_rad[3] == pytest.approx(p3at.sonars[3].heading_rad)
+
+
+def test_a_disc_reads_from_where_the_robot_was_when_it_fired(p3at: RobotSpec) -> None:
+    sim = Simulator(
+        open_map(wall_at_x(3.0)), p3at, Pose2D(0.0, 0.0, 0.0), SimConfig(firing_order=True)
+    )
+    sim.sense()
+    # Disc 3 is the 4th of the front array: it fires at 0.16 s, then every 0.32 s (1.12 s).
+    sim.step(Command(0.5, 0.0), 1.12)
+    fired_at_x = sim.pose.x_m
+    sim.step(Command(0.5, 0.0), 0.02)  # moves on ~1 cm; nothing fires at 1.14 s
+    assert sim.pose.x_m > fired_at_x + 0.009
+    scan = sim.sense()
+    assert scan.fresh[3]
+    cos5 = np.cos(np.radians(5.0))
+    assert scan.ranges_m[3] == pytest.approx((3.0 - fired_at_x - p3at.sonars[3].x_m) / cos5)
