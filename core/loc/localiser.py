@@ -118,13 +118,22 @@ class Localiser(Protocol):
 
 
 def _default_position() -> PositionFilterParams:
-    # The thesis's noises, per second so they hold at any cycle time. One change: the encoder
-    # biases start with σ = 0.05 m/s instead of 1 m/s. On a straight run the biases and the
-    # velocity are indistinguishable to the encoders (only a turning heading separates a
-    # body-frame bias from a world-frame velocity), so a loose prior on the biases lets the
-    # velocity drift by as much.
+    """The thesis's noises, per second so they hold at any cycle time, with two changes.
+
+    * Encoder R = (0.05 m/s)² per axis instead of (0.01 m/s)². The encoder velocities are
+      compared with the state through the estimated heading, so a heading error δψ shows as a
+      lateral velocity of about |v| δψ; with R far below that, the filter explains the encoders
+      better by "standing still with a forward bias" than by the true motion (the listing hides
+      this by rotating its simulated encoders with the same noisy heading the filter uses; see
+      core.loc.synthetic, ``encoder_frame``).
+    * Encoder biases start with σ = 0.05 m/s instead of 1 m/s: at constant forward speed a
+      body-frame bias and the velocity are indistinguishable to the encoders, so a loose prior
+      lets the velocity drift by as much.
+    """
     return replace(
-        PositionFilterParams().per_second(), p0_diag=(1.0, 1.0, 1.0, 1.0, 0.0025, 0.0025)
+        PositionFilterParams().per_second(),
+        r_encoder_diag=(0.0025, 0.0025),
+        p0_diag=(1.0, 1.0, 1.0, 1.0, 0.0025, 0.0025),
     )
 
 

@@ -305,6 +305,8 @@ def position_errors(
         settle = None
     else:
         settle = float(time_s[above[-1] + 1])
+    if settle is not None:
+        settle = round(settle, 9)  # time_s is k T: drop the rounding noise of the product
     out: dict[str, float | None] = {}
     for axis, col in (("x", 0), ("y", 1)):
         out[f"{axis}_rmse_m"] = float(np.sqrt(np.mean(e[:, col] ** 2)))
@@ -321,12 +323,19 @@ def run_position_case(
     filter: FilterKind = "ekf",
     seed: int = 0,
     params: PositionFilterParams | None = None,
+    encoder_frame: Literal["measured_heading", "true_heading"] | None = None,
 ) -> dict[str, object]:
-    """Run one thesis case with a seeded generator; return metrics beside the thesis's figures."""
+    """Run one thesis case with a seeded generator; return metrics beside the thesis's figures.
+
+    ``encoder_frame`` overrides the case's (the listing's "measured_heading"): "true_heading"
+    makes the heading error matter, as it does on a real robot.
+    """
     cases = position_cases()
     if name not in cases:
         raise ConfigurationError(f"unknown case {name!r}: choose one of {', '.join(cases)}")
     case = cases[name]
+    if encoder_frame is not None:
+        case = replace(case, config=replace(case.config, encoder_frame=encoder_frame))
     params = params or PositionFilterParams()
     rng = np.random.default_rng(seed)
     x0 = np.zeros(6)
@@ -362,6 +371,7 @@ def run_position_case(
         "description": case.description,
         "filter": filter,
         "seed": seed,
+        "encoder_frame": case.config.encoder_frame,
         "n_samples": run.n,
         **position_errors(run.truth_xy_m, est, run.time_s),
         "gated_rssi": filt.gated_count,

@@ -10,7 +10,7 @@ import pytest
 
 from core.loc.errors import ConfigurationError
 from core.loc.position import FilterKind
-from core.loc.position_model import encoder_measurement
+from core.loc.position_model import PositionFilterParams, encoder_measurement
 from core.loc.synthetic import (
     SyntheticConfig,
     generate,
@@ -126,3 +126,20 @@ def test_cases_and_unknown_case() -> None:
     }
     with pytest.raises(ConfigurationError, match="choose one of"):
         run_position_case("square")
+
+
+def test_real_encoders_need_an_encoder_r_that_covers_the_heading_error() -> None:
+    # With encoders in the true body frame, a heading error δψ shows as a lateral velocity of
+    # |v| δψ (0.08 m/s here). The thesis's R = 1e-4 (m/s)² then makes "standing still with a
+    # forward bias" the better explanation of the encoders and the estimate falls apart; an R
+    # that covers the error keeps it sub-metre.
+    thesis_r = run_position_case("circle", "ekf", seed=0, encoder_frame="true_heading")
+    consistent = run_position_case(
+        "circle",
+        "ekf",
+        seed=0,
+        params=PositionFilterParams(r_encoder_diag=(1e-2, 1e-2)),
+        encoder_frame="true_heading",
+    )
+    assert isinstance(thesis_r["rmse_2d_m"], float) and thesis_r["rmse_2d_m"] > 3.0
+    assert isinstance(consistent["rmse_2d_m"], float) and consistent["rmse_2d_m"] < 1.0
