@@ -94,6 +94,7 @@ class Simulator:
         count = len(robot.sonars)
         self._ranges = np.full(count, robot.sonar_max_range_m)
         self._fresh = np.zeros(count, dtype=np.bool_)
+        self._pending: dict[int, tuple[float, float, float]] = {}
         self._reset_state(start)
 
     # -- construction -------------------------------------------------------------------
@@ -148,7 +149,7 @@ class Simulator:
         self._rng = np.random.default_rng(self._config.seed)
         self._next_firing = 1
         self._group_cursor = [0] * len(self._groups)
-        self._pending: dict[int, tuple[float, float, float]] = {}
+        self._pending.clear()
         self._measure_all()
         self._fresh[:] = True
 

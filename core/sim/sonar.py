@@ -100,7 +100,8 @@ class SonarRig:
         # World rows = local rows @ rotation + shift; the rotation acts on both points.
         self._rotation = np.zeros((4, 4))
         self._shift = np.zeros(4)
-        self._points = np.zeros_like(self._local)
+        # C order matters: Chipmunk reads this buffer as consecutive (x, y) pairs.
+        self._points = np.zeros((self._local.shape[0], 4), dtype=np.float64, order="C")
         self._all_beams = list(range(self.beam_count))
         self._filter = pymunk.ShapeFilter(categories=_ALL_CATEGORIES, mask=OBSTACLE_CATEGORY)
         self._fast = bool(use_cffi and _HAVE_CFFI)
