@@ -4,8 +4,8 @@ Run ``python -m core.sim.benchmark`` (add ``--cycles N``). Two seeded synthetic 
 ``clutter-50`` (20 x 20 m, 50 boxes) and ``cells-3000`` (a 20 x 20 m room grid drawn as
 0.1 m cells plus blocks, about 3000 rectangles, as a bitmap import produces). The robot
 wanders: seeded turns, and a turn on the spot while its front sonars see something close.
-Times are wall-clock microseconds per cycle, best of three passes (other load on the
-machine inflates them less).
+Times are this thread's CPU time in microseconds per cycle, best of three passes, so other
+processes competing for the cores inflate them less than they would wall-clock time.
 """
 
 from __future__ import annotations
@@ -97,11 +97,11 @@ def _time_world(
         step_s = sense_s = 0.0
         command = Command(0.5, 0.0)
         for turn in turns:
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             sim.step(command, 0.1)
-            t1 = time.perf_counter()
+            t1 = time.thread_time()
             scan = sim.sense()
-            sense_s += time.perf_counter() - t1
+            sense_s += time.thread_time() - t1
             step_s += t1 - t0
             # Wander: turn on the spot while something is close ahead, else cruise.
             blocked = float(scan.ranges_m[2:6].min()) < 0.7

@@ -95,7 +95,7 @@ class SonarRig:
                 ray_my + self.max_range_m * np.sin(ray_angles),
             )
         )
-        self._axis_list = [float(a) for a in self.axis_rad]
+        self._axis_dirs = [(math.cos(a), math.sin(a)) for a in self.axis_rad.tolist()]
         self._local_rows = [tuple(float(v) for v in row) for row in self._local]
         # World rows = local rows @ rotation + shift; the rotation acts on both points.
         self._rotation = np.zeros((4, 4))
@@ -209,9 +209,15 @@ class SonarRig:
         if not want_incidence:
             return range_m, echo, None
         incidence = []
+        last_heading = math.nan
+        c = s = 0.0
         for b, heading, (nx, ny) in zip(beams, headings_rad, normals, strict=True):
-            axis = self._axis_list[b] + heading
-            cos_inc = abs(math.cos(axis) * nx + math.sin(axis) * ny)
+            if heading != last_heading:  # one pose for all beams in a sweep
+                c, s = math.cos(heading), math.sin(heading)
+                last_heading = heading
+            # The normal in the body frame against the beam axis there: no per-beam trig.
+            ax, ay = self._axis_dirs[b]
+            cos_inc = abs(ax * (c * nx + s * ny) + ay * (c * ny - s * nx))
             incidence.append(math.acos(min(cos_inc, 1.0)))
         return range_m, echo, np.array(incidence)
 
