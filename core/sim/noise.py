@@ -67,19 +67,6 @@ class SonarNoise:
                 f"specular incidence limit must be in [0, 90] deg, got {math.degrees(limit):g} deg"
             )
 
-    @property
-    def uses_gaussian(self) -> bool:
-        return self.kind != "none"
-
-    @property
-    def is_identity(self) -> bool:
-        """True when readings are the clipped true ranges."""
-        return (
-            self.kind == "none"
-            and self.dropout_prob == 0.0
-            and self.specular_max_incidence_rad is None
-        )
-
 
 def _number(term: str, value: str) -> float:
     try:

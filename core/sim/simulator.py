@@ -13,6 +13,11 @@ against a wall the contact, which is a hard constraint, wins over the limited dr
 so the robot stops (or slides) instead of being pushed through. Setting the body's
 velocity directly would skip the contact solver's correction every substep.
 
+Contacts are found after a substep's motion, so at impact the footprint can overlap a wall
+by up to speed x ``physics_dt_s`` (1.5 cm at 0.75 m/s and 0.02 s) for a substep or two;
+the solver then holds it within the 2 mm contact slop. ``collisions`` counts contact
+episodes (see :attr:`Simulator.collisions`); ``in_contact`` is the raw contact state.
+
 Timing: ``step`` advances whole substeps of ``physics_dt_s``; a remainder is carried to the
 next call so the clock follows the requested time. Chipmunk integrates positions with the
 velocities solved in the previous substep, so motion lags a command by one substep.
@@ -21,7 +26,8 @@ Sonar: without firing order, ``sense()`` measures every disc at the current pose
 each array fires one disc every ``firing_period_s``, measured from the pose at the end of
 the substep in which it is due; ``sense()`` returns the latest reading of every disc and
 marks fresh only those fired since the previous call. ``reset`` takes a full sweep so the
-first scan is complete (all fresh).
+first scan is complete (all fresh), and re-seeds the noise: a reset simulator replays a
+fresh one exactly.
 """
 
 from __future__ import annotations
