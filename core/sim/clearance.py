@@ -7,9 +7,10 @@ half their thickness, a circle is a segment of zero length). The clearance is 0 
 footprint overlaps a shape (Chipmunk's shape query decides), else the smallest distance
 between the box's edges and a capsule's core segment, less the capsule's radius.
 
-Only capsules near the footprint are examined: the search window starts at
-``_FIRST_WINDOW_M`` around the box and grows until it holds a capsule closer than the
-window's margin, so the answer is exact and large maps stay cheap.
+Only capsules near the footprint are examined. Chipmunk's nearest-point query from the box
+centre bounds the answer, which sets the search margin around the box in one go (when
+nothing is within ``_FIRST_WINDOW_M`` of the centre, the margin starts there and grows);
+the answer stays exact and large maps stay cheap.
 """
 
 from __future__ import annotations
@@ -47,23 +48,13 @@ def _capsules(shapes: list[pymunk.Shape]) -> FloatArray:
     return np.array(rows, dtype=np.float64).reshape(-1, 5)
 
 
-def _point_segment_distance(
-    px: FloatArray, py: FloatArray, ax: FloatArray, ay: FloatArray, bx: FloatArray, by: FloatArray
-) -> FloatArray:
-    """Distance from points to segments, elementwise with broadcasting."""
-    ex, ey = bx - ax, by - ay
-    length_sq = ex * ex + ey * ey
-    safe = np.where(length_sq > 0.0, length_sq, 1.0)
-    t = np.clip(((px - ax) * ex + (py - ay) * ey) / safe, 0.0, 1.0)
-    t = np.where(length_sq > 0.0, t, 0.0)
-    return np.asarray(np.hypot(px - (ax + t * ex), py - (ay + t * ey)), dtype=np.float64)
-
-
 class ClearanceProbe:
     """Answers clearance queries for one map and one robot (build once, query often)."""
 
     def __init__(self, world_map: Map, robot: RobotSpec) -> None:
         self._robot = robot
+        self._half_length_m = 0.5 * robot.length_m
+        self._half_width_m = 0.5 * robot.width_m
         self._space = pymunk.Space()
         shapes = build_static_shapes(self._space.static_body, world_map)
         if shapes:
@@ -79,24 +70,26 @@ class ClearanceProbe:
         self._max_window_m = 2.0 * math.hypot(b.width_m, b.height_m) + 10.0
         self._body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self._box = pymunk.Poly.create_box(self._body, (robot.length_m, robot.width_m))
-        self._box.filter = pymunk.ShapeFilter(mask=OBSTACLE_CATEGORY)
+        self._filter = pymunk.ShapeFilter(mask=OBSTACLE_CATEGORY)
+        self._box.filter = self._filter
+
+    def _centre(self, pose: Pose2D) -> tuple[float, float, float, float]:
+        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
+        offset = self._robot.body_offset_m
+        return pose.x_m + offset * c, pose.y_m + offset * s, c, s
 
     def corners(self, pose: Pose2D) -> FloatArray:
         """Footprint corners in the world frame, counter-clockwise, shape (4, 2)."""
-        spec = self._robot
-        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
-        cx = pose.x_m + spec.body_offset_m * c
-        cy = pose.y_m + spec.body_offset_m * s
-        hl, hw = 0.5 * spec.length_m, 0.5 * spec.width_m
+        cx, cy, c, s = self._centre(pose)
+        hl, hw = self._half_length_m, self._half_width_m
         local = np.array([(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)])
         return np.column_stack(
             (cx + c * local[:, 0] - s * local[:, 1], cy + s * local[:, 0] + c * local[:, 1])
         )
 
     def overlaps(self, pose: Pose2D) -> bool:
-        spec = self._robot
-        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
-        self._body.position = (pose.x_m + spec.body_offset_m * c, pose.y_m + spec.body_offset_m * s)
+        cx, cy, _, _ = self._centre(pose)
+        self._body.position = (cx, cy)
         self._body.angle = pose.heading_rad
         return bool(self._space.shape_query(self._box))
 
@@ -106,41 +99,61 @@ class ClearanceProbe:
             return math.inf
         if self.overlaps(pose):
             return 0.0
-        box = self.corners(pose)
-        x_lo, y_lo = box.min(axis=0)
-        x_hi, y_hi = box.max(axis=0)
-        window = _FIRST_WINDOW_M
+        cx, cy, c, s = self._centre(pose)
+        # The box holds the disc of its half-width, so the obstacle nearest the centre bounds
+        # the answer: D <= d_centre - inscribed radius. Every capsule closer than that lies
+        # within the same margin of the box's bounding box: one pass, no window growth.
+        inscribed_m = min(self._half_length_m, self._half_width_m)
+        nearest = self._space.point_query_nearest((cx, cy), _FIRST_WINDOW_M, self._filter)
+        window = (
+            max(0.0, nearest.distance - inscribed_m) + 1e-9
+            if nearest is not None
+            else _FIRST_WINDOW_M
+        )
+        ex = abs(c) * self._half_length_m + abs(s) * self._half_width_m
+        ey = abs(s) * self._half_length_m + abs(c) * self._half_width_m
         while True:
             near = np.nonzero(
-                (self._hi_x >= x_lo - window)
-                & (self._lo_x <= x_hi + window)
-                & (self._hi_y >= y_lo - window)
-                & (self._lo_y <= y_hi + window)
+                (self._hi_x >= cx - ex - window)
+                & (self._lo_x <= cx + ex + window)
+                & (self._hi_y >= cy - ey - window)
+                & (self._lo_y <= cy + ey + window)
             )[0]
             if near.size:
-                best = self._distance(box, self._caps[near])
+                best = self._distance(self._caps[near], cx, cy, c, s)
                 if best <= window or window >= self._max_window_m:
                     return best
             elif window >= self._max_window_m:
                 return math.inf
             window *= 4.0
 
-    @staticmethod
-    def _distance(box: FloatArray, caps: FloatArray) -> float:
-        ax, ay, bx, by, radius = (caps[:, k] for k in range(5))
-        # Box corners against the capsules' core segments: (4, S).
-        d_corner = _point_segment_distance(
-            box[:, 0:1], box[:, 1:2], ax[None], ay[None], bx[None], by[None]
-        )
-        # Segment end points against the box edges: (S, 4) for each end.
-        ex0, ey0 = box[:, 0][None], box[:, 1][None]
-        nxt = np.roll(box, -1, axis=0)
-        ex1, ey1 = nxt[:, 0][None], nxt[:, 1][None]
-        d_a = _point_segment_distance(ax[:, None], ay[:, None], ex0, ey0, ex1, ey1)
-        d_b = _point_segment_distance(bx[:, None], by[:, None], ex0, ey0, ex1, ey1)
-        per_cap = np.minimum(d_corner.min(axis=0), np.minimum(d_a.min(axis=1), d_b.min(axis=1)))
-        return float(max(0.0, float((per_cap - radius).min())))
+    def _distance(self, caps: FloatArray, cx: float, cy: float, c: float, s: float) -> float:
+        """Box-to-capsule distance, minimised, with the box not touching any capsule.
 
+        Works in the box frame (box = [-hl, hl] x [-hw, hw]). A segment and a box apart from
+        each other are closest at a segment end or at a box corner, so both are checked.
+        """
+        hl, hw = self._half_length_m, self._half_width_m
+        # Segment ends in the box frame: rotate by -heading about the centre.
+        dx = caps[:, [0, 2]] - cx
+        dy = caps[:, [1, 3]] - cy
+        px = c * dx + s * dy
+        py = c * dy - s * dx
+        # Ends to the box: (S, 2).
+        end_d = np.hypot(np.maximum(np.abs(px) - hl, 0.0), np.maximum(np.abs(py) - hw, 0.0))
+        # Box corners to the segments: (4, S).
+        ax, ay = px[:, 0], py[:, 0]
+        ux, uy = px[:, 1] - ax, py[:, 1] - ay
+        length_sq = np.maximum(ux * ux + uy * uy, 1e-300)
+        qx = _CORNER_SIGNS[:, 0:1] * hl - ax
+        qy = _CORNER_SIGNS[:, 1:2] * hw - ay
+        t = np.clip((qx * ux + qy * uy) / length_sq, 0.0, 1.0)
+        corner_d = np.hypot(qx - t * ux, qy - t * uy)
+        per_cap = np.minimum(end_d.min(axis=1), corner_d.min(axis=0)) - caps[:, 4]
+        return max(0.0, float(per_cap.min()))
+
+
+_CORNER_SIGNS = np.array([(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)])
 
 _probes: dict[tuple[int, str], tuple[Map, RobotSpec, ClearanceProbe]] = {}
 

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+import pymunk
 import pytest
 
 from core.maps.model import Obstacle, rectangle
 from core.robots import RobotSpec
 from core.sim import ClearanceProbe, Simulator, footprint_clearance
+from core.sim.world import build_static_shapes
 from core.types import Command, Pose2D
 from tests.sim.conftest import open_map, wall_at_x
 
@@ -71,3 +74,38 @@ def test_simulator_clearance_follows_the_robot_and_map_edits(p3at: RobotSpec) ->
     assert sim.clearance_m() < 2.0 - p3at.length_m / 2 - 0.5
     sim.set_map(world.with_obstacles((wall_at_x(1.5),)))
     assert sim.clearance_m() == pytest.approx(1.5 - sim.pose.x_m - p3at.length_m / 2)
+
+
+def test_clearance_agrees_with_sampling_the_footprint_outline(p3at: RobotSpec) -> None:
+    rng = np.random.default_rng(12)
+    obstacles = [
+        rectangle(x, y, x + w, y + h)
+        for (x, y), (w, h) in zip(
+            rng.uniform(-5, 4, (25, 2)), rng.uniform(0.2, 1.0, (25, 2)), strict=True
+        )
+    ]
+    obstacles.append(Obstacle("circle", ((1.0, -1.0),), radius_m=0.4))
+    obstacles.append(Obstacle("polyline", ((-4.0, 4.0), (0.0, 2.5), (4.0, 4.5)), thickness_m=0.2))
+    world = open_map(*obstacles, half_size_m=6.0)
+    space = pymunk.Space()
+    space.add(*build_static_shapes(space.static_body, world))
+    probe = ClearanceProbe(world, p3at)
+    spacing_m = 0.005
+    for x, y, heading in zip(
+        rng.uniform(-5, 5, 30), rng.uniform(-5, 5, 30), rng.uniform(-3, 3, 30), strict=True
+    ):
+        pose = Pose2D(float(x), float(y), float(heading))
+        corners = probe.corners(pose)
+        outline = [
+            corners[k] + f * (corners[(k + 1) % 4] - corners[k])
+            for k in range(4)
+            for f in np.linspace(0.0, 1.0, int(0.7 / spacing_m))
+        ]
+        hits = [space.point_query_nearest(tuple(p), 50.0, pymunk.ShapeFilter()) for p in outline]
+        sampled = min(max(0.0, hit.distance) for hit in hits if hit is not None)
+        got = probe.clearance(pose)
+        if got == 0.0:
+            assert probe.overlaps(pose)
+        else:
+            assert got <= sampled + 1e-9
+            assert got >= sampled - spacing_m
