@@ -74,6 +74,9 @@ class BBFHNavigator:
         self._command = Command.stop()
         self._hits = 0
         self._reverse_drive = False
+        self._oa_sign = 0.0
+        k = max(1, self.params.range_median_window)
+        self._range_history = np.full((self._mount_x.size, k), np.nan)
 
     @property
     def goal_reached(self) -> bool:
@@ -115,6 +118,7 @@ class BBFHNavigator:
                 "count": esc.count,
                 "steps_left": esc.steps_left,
                 "wall_side": esc.wall_side,
+                "triggers": dict(self.escape.trigger_counts),
             },
             "grid_hits": self._hits,
         }
@@ -134,21 +138,44 @@ class BBFHNavigator:
                 f"observation has {ranges.size} sonar ranges, robot {self.robot.name} has "
                 f"{self._mount_x.size} sonars"
             )
+        fresh = np.asarray(obs.sonar_fresh, dtype=bool) & np.isfinite(ranges)
+        ranges = self._filter_ranges(ranges, fresh)
+        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
+        if self.params.grid.clear_decrement > 0.0 and fresh.any():
+            mx, my = self._mount_x[fresh], self._mount_y[fresh]
+            self.grid.clear_beams(
+                pose.x_m + c * mx - s * my,
+                pose.y_m + s * mx + c * my,
+                pose.heading_rad + self._mount_h[fresh],
+                ranges[fresh],
+            )
         use = (
-            np.asarray(obs.sonar_fresh, dtype=bool)
-            & np.isfinite(ranges)
+            fresh
             & (ranges <= self.params.grid.max_update_range_m)
             & (ranges >= self.robot.sonar_min_range_m)
         )
         if not use.any():
             self._hits = 0
             return
-        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
         mx, my, mh, r = self._mount_x[use], self._mount_y[use], self._mount_h[use], ranges[use]
         ox = pose.x_m + c * mx - s * my
         oy = pose.y_m + s * mx + c * my
         beam = pose.heading_rad + mh
         self._hits = self.grid.add_hits(ox + r * np.cos(beam), oy + r * np.sin(beam))
+
+    def _filter_ranges(self, ranges: FloatArray, fresh: np.ndarray) -> FloatArray:
+        """Per-sonar running median over the last ``range_median_window`` fresh readings."""
+        k = self.params.range_median_window
+        if k <= 1:
+            return ranges
+        hist = self._range_history
+        hist[fresh] = np.roll(hist[fresh], 1, axis=1)
+        hist[fresh, 0] = ranges[fresh]
+        out = ranges.copy()
+        rows = hist[fresh]
+        # Fresh rows hold at least their newest reading, so no slice is all NaN.
+        out[fresh] = np.nanmedian(rows, axis=1) if np.isnan(rows).any() else np.median(rows, axis=1)
+        return out
 
     def _step(self, obs: Observation) -> Command:
         pose = obs.pose
@@ -183,6 +210,8 @@ class BBFHNavigator:
             mode = WALL_FOLLOWING_LEFT if locked == "left" else WALL_FOLLOWING_RIGHT
             if forces.north >= self.params.escape.blocked_north_force:
                 mode = OBSTACLE_AVOIDANCE
+        if mode != OBSTACLE_AVOIDANCE:
+            self._oa_sign = 0.0
         self._mode = mode
 
         reverse_drive = False
@@ -196,22 +225,38 @@ class BBFHNavigator:
             out = self.behaviours.goal_seek(herr)
             turn, speed = out.turn_deg, out.speed_factor
         elif mode == OBSTACLE_AVOIDANCE:
-            avoid = self.behaviours.avoid(forces, self.params.oa_side_margin)
-            if avoid is not None:
-                turn, speed = avoid.turn_deg, avoid.speed_factor
-            elif abs(self._turn_deg) < self.params.oa_small_turn_deg:
-                # Both front sides alike and no turn under way: break the tie toward the goal.
-                turn_mag, _ = self.behaviours.obstacle_avoidance.evaluate_one((forces.north,))
-                turn = math.copysign(turn_mag, -herr if herr != 0.0 else 1.0)
-                speed = self.behaviours.avoid_speed(forces)
-            else:
-                turn, speed = self._turn_deg, self.behaviours.avoid_speed(forces)
+            sign = self._avoidance_side(forces, herr)
+            out = self.behaviours.avoid_toward(forces, sign)
+            turn, speed = out.turn_deg, out.speed_factor
         else:
             wf = self.behaviours.follow_wall(forces, left=mode == WALL_FOLLOWING_LEFT)
             turn, speed = wf.turn_deg, wf.speed_factor
         self._turn_deg = wrap_deg(turn)
         steering = self.behaviours.steer(self._turn_deg, self.params.max_steering_deg)
         return self._finish(steering, speed, reverse_drive)
+
+    def _avoidance_side(self, forces: SectorForces, heading_error_deg: float) -> float:
+        """Turn side for obstacle avoidance (+1 left, -1 right), kept for the episode.
+
+        A new episode turns away from the more loaded front side, (WN + NW) against
+        (EN + NE); when they differ by no more than ``oa_side_margin`` it turns toward the
+        goal. During an episode the side flips only when the side it turns toward is
+        ``oa_flip_ratio`` times more loaded than the other: without this memory the choice
+        chatters in front of a symmetric wall and the robot drives straight into it.
+        """
+        left, right = forces.left_front, forces.right_front
+        margin = self.params.oa_side_margin
+        if self._oa_sign == 0.0:
+            if abs(left - right) > margin:
+                self._oa_sign = -1.0 if left > right else 1.0
+            else:
+                self._oa_sign = -1.0 if heading_error_deg > 0.0 else 1.0
+        else:
+            toward = left if self._oa_sign > 0.0 else right
+            away = right if self._oa_sign > 0.0 else left
+            if toward > self.params.oa_flip_ratio * away + margin:
+                self._oa_sign = -self._oa_sign
+        return self._oa_sign
 
     def _finish(self, steering_deg: float, speed_factor: float, reverse_drive: bool) -> Command:
         if self.escape.reversing:

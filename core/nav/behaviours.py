@@ -74,11 +74,14 @@ class Behaviours:
 
         Turn away from the more loaded front side: (WN + NW) against (EN + NE).
         """
-        turn, speed_out = self.obstacle_avoidance.evaluate_one((forces.north,))
         left, right = forces.left_front, forces.right_front
         if abs(left - right) <= side_margin:
             return None
-        sign = -1.0 if left > right else 1.0
+        return self.avoid_toward(forces, -1.0 if left > right else 1.0)
+
+    def avoid_toward(self, forces: SectorForces, sign: float) -> BehaviourOutput:
+        """Obstacle avoidance turning to the given side (+1 left, -1 right)."""
+        turn, speed_out = self.obstacle_avoidance.evaluate_one((forces.north,))
         return BehaviourOutput(turn_deg=sign * turn, speed_factor=(speed_out + 1.0) / 2.0)
 
     def avoid_speed(self, forces: SectorForces) -> float:

@@ -35,6 +35,7 @@ class EscapeMonitor:
         self.count = 0
         self.steps_left = 0
         self.wall_side = ""
+        self.trigger_counts: dict[str, int] = {}
         self._positions: deque[tuple[float, float]] = deque(maxlen=max(2, self.params.stall_steps))
         self._best_distance_m = math.inf
         self._best_time_s = 0.0
@@ -107,6 +108,7 @@ class EscapeMonitor:
             self.state = "reverse"
             self.trigger = trigger
             self.count += 1
+            self.trigger_counts[trigger] = self.trigger_counts.get(trigger, 0) + 1
             self.steps_left = p.reverse_steps
             self._trap_distance_m = min(self._best_distance_m, goal_distance_m)
             self.wall_side = "left" if forces.west + forces.north_west >= (

@@ -15,6 +15,11 @@ and the anchor moves with it (the thesis's "semi-dynamic" window).
 
 Decay (off by default, for fidelity) lowers every active-window cell by ``decay_per_s`` per
 second, so obstacles that moved away fade.
+
+Clearing along the beam (``clear_decrement`` > 0; 0 is the thesis's grid, which never
+decrements) lowers the cells on the beam's axis between the sonar and
+``clear_margin_m`` short of the echo, as Borenstein's HIMM does: a reading says that space
+is free. Without it, every noisy short reading leaves a phantom obstacle for ever.
 """
 
 from __future__ import annotations
@@ -36,6 +41,8 @@ class GridParams:
     max_update_range_m: float = 3.3
     recentre_cells: int = 173
     decay_per_s: float = 0.0
+    clear_decrement: float = 0.0
+    clear_margin_m: float = 0.2
 
     def __post_init__(self) -> None:
         if self.global_cells % 2 == 0 or self.active_cells % 2 == 0:
@@ -101,6 +108,30 @@ class CertaintyGrid:
         np.add.at(self.cells, (rows, cols), 1.0)
         self.cells[rows, cols] = np.minimum(self.cells[rows, cols], self.params.limit)
         return int(rows.size)
+
+    def clear_beams(
+        self,
+        origins_x_m: FloatArray,
+        origins_y_m: FloatArray,
+        headings_rad: FloatArray,
+        ranges_m: FloatArray,
+    ) -> None:
+        """Lower the cells along each beam's axis up to ``clear_margin_m`` before its echo."""
+        p = self.params
+        if p.clear_decrement <= 0.0 or origins_x_m.size == 0:
+            return
+        reach = np.minimum(ranges_m, p.max_update_range_m) - p.clear_margin_m
+        t = np.arange(0.5 * p.cell_m, p.max_update_range_m, 0.5 * p.cell_m)
+        along = t[None, :] <= reach[:, None]
+        xs = origins_x_m[:, None] + t[None, :] * np.cos(headings_rad)[:, None]
+        ys = origins_y_m[:, None] + t[None, :] * np.sin(headings_rad)[:, None]
+        cols = np.floor((xs[along] - self.origin_xy_m[0]) / p.cell_m).astype(np.intp)
+        rows = np.floor((ys[along] - self.origin_xy_m[1]) / p.cell_m).astype(np.intp)
+        n = p.global_cells
+        inside = (rows >= 0) & (rows < n) & (cols >= 0) & (cols < n)
+        flat = np.unique(rows[inside] * n + cols[inside])
+        cells = self.cells.reshape(-1)
+        cells[flat] = np.maximum(cells[flat] - p.clear_decrement, 0.0)
 
     def decay(self, x_m: float, y_m: float, dt_s: float) -> None:
         if self.params.decay_per_s <= 0.0 or dt_s <= 0.0:

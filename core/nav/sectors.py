@@ -1,19 +1,19 @@
 """Sector forces on the active window (thesis 3.3.4.1, eq 3.16, algorithm 3.1).
 
-The window is split by the robot's heading into octants of 45 degrees, numbered
-counter-clockwise from straight behind on the right (relative angle -180 deg):
+The window is split by the robot's heading into sectors named by compass points relative
+to the robot. With ``h`` = ``north_half_width_deg``, ``q`` = ``half_sector_deg`` and
+``s`` = ``side_limit_deg`` (relative bearing, counter-clockwise positive):
 
-    0: [-180, -135)  rear right (ignored)      4: [0, 45)     NW  (north, west half)
-    1: [-135,  -90)  east, rear half            5: [45, 90)    WN  (west, north half)
-    2: [ -90,  -45)  EN  (east, north half)     6: [90, 135)   west, rear half
-    3: [ -45,    0)  NE  (north, east half)     7: [135, 180)  rear left (ignored)
+    North  N  = (-h, h)            NW = [0, h)        NE = (-h, 0)
+    West   W  = [h, s)             WN = [h, h + q)    (the north half of West)
+    East   E  = (-s, -h]           EN = (-h - q, -h]
+    beyond +-s: behind the robot, ignored.
 
-Sectors: North = 3+4 (±45 deg ahead), West = 5+6 (45..135 deg left), East = 1+2. The
-thesis's figure with the sector angles is lost; these are the design choice, documented in
-``params/bbfh.json``. Each cell contributes ``K_F * C / d**2`` to its sector (eq 3.16 taken as
-a magnitude: algorithm 3.1 sums an odd scalar, the sum of the unit vector's components,
-which is sign-indefinite; we use the magnitude). ``d`` is the distance in metres from the
-robot's position to the cell centre, floored at ``min_distance_m``.
+The thesis's figure with the sector angles is lost; the values in ``params/bbfh.json``
+are the design choice, documented there. Each cell contributes ``K_F * C / d**2`` to its
+sector (eq 3.16 taken as a magnitude: algorithm 3.1 sums an odd scalar, the sum of the
+unit vector's components, which is sign-indefinite; we use the magnitude). ``d`` is the
+distance in metres from the robot's cell to the cell, floored at ``min_distance_m``.
 """
 
 from __future__ import annotations
@@ -30,7 +30,18 @@ from core.types import FloatArray
 class SectorParams:
     force_constant: float = 0.1
     min_distance_m: float = 0.2
-    octant_deg: float = 45.0
+    north_half_width_deg: float = 45.0
+    half_sector_deg: float = 45.0
+    side_limit_deg: float = 135.0
+
+    def __post_init__(self) -> None:
+        h, q, s = self.north_half_width_deg, self.half_sector_deg, self.side_limit_deg
+        if not (0.0 < h and 0.0 < q and h + q <= s <= 180.0):
+            raise ValueError(
+                "sector angles must satisfy 0 < north_half_width_deg, 0 < half_sector_deg "
+                f"and north_half_width_deg + half_sector_deg <= side_limit_deg <= 180; got "
+                f"h={h}, q={q}, s={s}"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,7 +97,12 @@ class SectorForceCalculator:
         d2 = np.maximum(dx * dx + dy * dy, params.min_distance_m**2)
         self._gain = (params.force_constant / d2).ravel()
         self._bearing = np.arctan2(dy, dx).ravel()
-        self._octant_rad = math.radians(params.octant_deg)
+        h = math.radians(params.north_half_width_deg)
+        q = math.radians(params.half_sector_deg)
+        side = math.radians(params.side_limit_deg)
+        # Bin edges over the relative bearing shifted by +pi (so it lies in [0, 2 pi)):
+        # 0 rear | 1 E rear part | 2 EN | 3 NE | 4 NW | 5 WN | 6 W rear part | 7 rear
+        self._edges = np.array([-side, -h - q, -h, 0.0, h, h + q, side]) + math.pi
 
     def forces(self, window: FloatArray, heading_rad: float) -> SectorForces:
         """Sector forces of an active window (rows along world y) at ``heading_rad``."""
@@ -94,10 +110,9 @@ class SectorForceCalculator:
         nz = np.flatnonzero(flat)
         if nz.size == 0:
             return ZERO_FORCES
-        rel = self._bearing[nz] + (math.pi - heading_rad)
-        octant = (np.mod(rel, 2.0 * math.pi) // self._octant_rad).astype(np.intp)
-        np.minimum(octant, 7, out=octant)
-        o = np.bincount(octant, weights=flat[nz] * self._gain[nz], minlength=8)
+        rel = np.mod(self._bearing[nz] + (math.pi - heading_rad), 2.0 * math.pi)
+        sector = np.searchsorted(self._edges, rel, side="right")
+        o = np.bincount(sector, weights=flat[nz] * self._gain[nz], minlength=8)
         return SectorForces(
             north=float(o[3] + o[4]),
             west=float(o[5] + o[6]),
