@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -54,16 +54,36 @@ _DEG2 = (math.pi / 180.0) ** 2
 
 @dataclass(frozen=True, slots=True)
 class AngleKalmanParams:
-    """Noises of one axis. q_angle in rad² and q_bias in (rad/s)², per second or per step."""
+    """Noises of one axis: q_angle in rad² and q_bias in (rad/s)², per second or per step;
+    r_rad2 per sample (rad²); initial covariance; wrap handling; optional adaptive R.
+
+    With Q per second, the filter's steady-state time constant is about
+    τ = sqrt(R T / q_angle): R is per sample, so the same smoothing at a higher rate needs a
+    larger R (:meth:`with_time_constant`). The defaults give τ = 1 s at T = 20 ms (the
+    phone's rate): R = 5e-3 rad² (σ = 4°) is far above the compass's white noise (about 0.6°
+    for the thesis's phone at rest) because what corrupts it on a moving robot, linear
+    acceleration and magnetic disturbance, is correlated over seconds, and a filter that took
+    it for white noise would follow it.
+    """
 
     q_angle: float = 1e-4
-    q_bias: float = 1e-6
+    q_bias: float = 1e-8
     q_scaling: QScaling = "per_second"
-    r_rad2: float = 1e-3
+    r_rad2: float = 5e-3
     p0_angle_rad2: float = 1e-2
-    p0_bias: float = 1e-4
+    p0_bias: float = 1e-3
     wrap: Literal["innovation", "reset"] = "innovation"
     adaptive: FuzzyAdaptiveRParams | None = None
+
+    @classmethod
+    def with_time_constant(
+        cls, time_constant_s: float, dt_s: float, q_angle: float = 1e-4, **others: Any
+    ) -> AngleKalmanParams:
+        """Per-second Q and the per-sample R that give the steady-state time constant τ."""
+        if time_constant_s <= 0.0 or dt_s <= 0.0:
+            raise ValueError("time_constant_s and dt_s must be positive")
+        r = q_angle * time_constant_s**2 / dt_s
+        return cls(q_angle=q_angle, r_rad2=r, q_scaling="per_second", **others)
 
     @classmethod
     def thesis(cls, r_deg2: float = 0.01, adaptive: bool = False) -> AngleKalmanParams:
@@ -175,9 +195,9 @@ class OrientationFilterParams:
     accelerometer angles.
     """
 
-    roll: AngleKalmanParams = field(default_factory=lambda: AngleKalmanParams(r_rad2=1e-4))
-    pitch: AngleKalmanParams = field(default_factory=lambda: AngleKalmanParams(r_rad2=1e-4))
-    yaw: AngleKalmanParams = field(default_factory=lambda: AngleKalmanParams(r_rad2=1e-3))
+    roll: AngleKalmanParams = field(default_factory=AngleKalmanParams)
+    pitch: AngleKalmanParams = field(default_factory=AngleKalmanParams)
+    yaw: AngleKalmanParams = field(default_factory=AngleKalmanParams)
     rate_input: Literal["euler", "body"] = "euler"
     tilt_source: Literal["filtered", "raw"] = "filtered"
 

@@ -324,11 +324,13 @@ def run_position_case(
     seed: int = 0,
     params: PositionFilterParams | None = None,
     encoder_frame: Literal["measured_heading", "true_heading"] | None = None,
+    static_method: Literal["filter", "least_squares"] = "filter",
 ) -> dict[str, object]:
     """Run one thesis case with a seeded generator; return metrics beside the thesis's figures.
 
     ``encoder_frame`` overrides the case's (the listing's "measured_heading"): "true_heading"
-    makes the heading error matter, as it does on a real robot.
+    makes the heading error matter, as it does on a real robot. ``static_method`` chooses how
+    the static-initialisation case finds its start (thesis: "filter").
     """
     cases = position_cases()
     if name not in cases:
@@ -347,7 +349,8 @@ def run_position_case(
         start = (cfg.centre_xy_m[0], cfg.centre_xy_m[1] + cfg.radius_m)
         still = generate(replace(cfg, duration_s=case.static_init_s, static_xy_m=start), rng)
         init = StaticInitialisation(
-            StaticInitParams(duration_s=case.static_init_s), cfg.access_points
+            StaticInitParams(duration_s=case.static_init_s, method=static_method),
+            cfg.access_points,
         )
         for k in range(still.n):
             rssi = [
