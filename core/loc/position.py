@@ -190,6 +190,8 @@ class PositionUKF:
         self._points = MerweScaledSigmaPoints(
             STATE_SIZE, alpha=params.ukf_alpha, beta=params.ukf_beta, kappa=params.ukf_kappa
         )
+        # dt and hx are required by the constructor but never used: every predict passes its
+        # own dt and every update its own measurement function.
         self._kf = UnscentedKalmanFilter(
             dim_x=STATE_SIZE,
             dim_z=2,
