@@ -21,13 +21,20 @@ Normalisation (layer 3) when every raw firing underflows: if the total firing is
 ``TINY_TOTAL_FIRING`` the weights are recomputed in log space instead of dividing by
 (almost) zero: among the rules with the fewest exactly-zero memberships, weights are
 ``softmax(log w_i)``. Away from underflow this equals ``w_i / sum_j w_j``; deep in it, the rule
-that fires most still wins, continuously, instead of an arbitrary 0/0.
+that fires most still wins, continuously, instead of an arbitrary 0/0. The logs are kept
+well-conditioned there by splitting off each input's best term (:class:`LogFiring`).
+
+Paths: :func:`evaluate_one` is the single-sample fast path (array kernel, or the Python loop
+of :mod:`core.fuzzy._small` for small networks); it hands NaN inputs, inputs beyond the
+clamp box and underflowing totals to :func:`forward`, the exact batch path that everything
+else (evaluate, firing, training) uses.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -72,6 +79,7 @@ class CompiledNetwork:
     n_rules: int
     terms: TermTable
     incidence: FloatArray  # (R, T) 1.0 where rule i uses term t
+    rule_uses_input: FloatArray  # (R, n) 1.0 where rule i tests input k
     clamp_lo: FloatArray  # (n,)
     clamp_hi: FloatArray  # (n,)
     # Smooth block: z = (x[input] - centre) * scale, g = z^2 (gaussian) or softplus(z)
@@ -80,7 +88,6 @@ class CompiledNetwork:
     smooth_input: IntArray  # (Ts,)
     smooth_centre: FloatArray
     smooth_scale: FloatArray
-    smooth_is_gauss: BoolArray
     smooth_n_gauss: int  # the first smooth_n_gauss smooth terms are gaussian
     smooth_kinds: str  # "gaussian", "sigmoid", "mixed" or "" when the block is empty
     smooth_neg_incidence: FloatArray  # (R, Ts) = -incidence[:, smooth_terms]
@@ -170,13 +177,15 @@ def compile_network(
     linear_aug = np.hstack([coef.reshape(n_rules, -1), ones])
     arrays: dict[str, npt.NDArray[np.generic]] = {
         "incidence": incidence,
+        "rule_uses_input": np.array(
+            [[0.0 if t is None else 1.0 for t in ante] for ante in antecedents]
+        ).reshape(n_rules, n_inputs),
         "clamp_lo": lo,
         "clamp_hi": hi,
         "smooth_terms": smooth,
         "smooth_input": input_of_term[smooth],
         "smooth_centre": centre,
         "smooth_scale": scale,
-        "smooth_is_gauss": is_gauss,
         "smooth_neg_incidence": np.ascontiguousarray(-incidence[:, smooth]),
         "tri_terms": tri,
         "tri_input": input_of_term[tri],
@@ -234,26 +243,45 @@ def clamp(net: CompiledNetwork, x: FloatArray) -> FloatArray:
     return np.minimum(np.maximum(x, net.clamp_lo), net.clamp_hi)
 
 
-def log_firing(net: CompiledNetwork, xc: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Exact layer 2 in log space for clamped inputs ``xc`` (B, n).
+class LogFiring(NamedTuple):
+    """Layer 2 in log space, each (B, R): ``log w = local + offset`` unless ``zeros > 0``.
 
-    Returns ``(log_w, zeros)``, both (B, R): the sum of the logs of the non-zero memberships a
-    rule uses, and how many of its memberships are exactly zero (triangles only).
+    Far from every term the logs are huge (``-z**2`` ~ -1e10) and nearly equal; adding them
+    up would round away the small differences that decide the weights. So each input's best
+    (largest) log-membership ``m_k`` is taken out of its terms, and ``offset[i] = sum_k
+    uses[i, k] * m_k`` is kept apart from the well-conditioned remainder ``local``: rules that
+    test the same inputs share the offset bit for bit, and normalisation compares offsets and
+    locals separately. ``zeros`` counts a rule's exactly-zero memberships (triangles only).
     """
+
+    local: FloatArray
+    offset: FloatArray
+    zeros: FloatArray
+
+
+def log_firing(net: CompiledNetwork, xc: FloatArray) -> LogFiring:
+    """Exact layer 2 in log space for clamped inputs ``xc`` (B, n); see :class:`LogFiring`."""
     batch = xc.shape[0]
-    log_w = np.zeros((batch, net.n_rules))
-    zeros = np.zeros((batch, net.n_rules))
+    log_mu = np.zeros((batch, len(net.terms.mfs)))
+    is_zero = np.zeros((batch, len(net.terms.mfs)), dtype=np.bool_)
     if net.smooth_terms.size:
         z = (xc[:, net.smooth_input] - net.smooth_centre) * net.smooth_scale
-        g = _smooth_g(net, z)
-        log_w += g @ net.smooth_neg_incidence.T
+        log_mu[:, net.smooth_terms] = -_smooth_g(net, z)
     if net.tri_terms.size:
         mu = _triangles(net, xc[:, net.tri_input])
-        is_zero = mu <= 0.0
-        log_mu = np.log(np.where(is_zero, 1.0, mu))
-        log_w += log_mu @ net.tri_incidence.T
-        zeros += is_zero.astype(np.float64) @ net.tri_incidence.T
-    return log_w, zeros
+        tri_zero = mu <= 0.0
+        log_mu[:, net.tri_terms] = np.log(np.where(tri_zero, 1.0, mu))
+        is_zero[:, net.tri_terms] = tri_zero
+    best = np.maximum.reduceat(
+        np.where(is_zero, -np.inf, log_mu), net.terms.first_term[:-1], axis=1
+    )
+    best = np.where(np.isfinite(best), best, 0.0)  # an input whose terms are all zero
+    shifted = np.where(is_zero, 0.0, log_mu - best[:, net.terms.input_of_term])
+    return LogFiring(
+        local=shifted @ net.incidence.T,
+        offset=best @ net.rule_uses_input.T,
+        zeros=is_zero.astype(np.float64) @ net.incidence.T,
+    )
 
 
 def _smooth_g(net: CompiledNetwork, z: FloatArray) -> FloatArray:
@@ -276,18 +304,24 @@ def _triangles(net: CompiledNetwork, xt: FloatArray, floor: float = 0.0) -> Floa
     return np.maximum(np.minimum(rise, fall), floor)
 
 
-def normalise(log_w: FloatArray, zeros: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Layer 3: ``(raw w, normalised w_bar)`` from :func:`log_firing` output, both (B, R)."""
-    raw = np.where(zeros == 0.0, np.exp(log_w), 0.0)
+def normalise(lf: LogFiring) -> tuple[FloatArray, FloatArray]:
+    """Layer 3: ``(raw w, normalised w_bar)``, both (B, R) (fallback: module docstring)."""
+    raw = np.where(lf.zeros == 0.0, np.exp(lf.local + lf.offset), 0.0)
     total = raw.sum(axis=-1)
     ok = total > TINY_TOTAL_FIRING
     w_bar = raw / np.where(ok, total, 1.0)[:, None]
     if not ok.all():
         bad = ~ok
-        fewest = zeros[bad].min(axis=-1, keepdims=True)
-        candidate_log = np.where(zeros[bad] == fewest, log_w[bad], -np.inf)
-        shifted = np.exp(candidate_log - candidate_log.max(axis=-1, keepdims=True))
-        w_bar[bad] = shifted / shifted.sum(axis=-1, keepdims=True)
+        zeros, local, offset = lf.zeros[bad], lf.local[bad], lf.offset[bad]
+        candidate = zeros == zeros.min(axis=-1, keepdims=True)
+        full = np.where(candidate, local + offset, -np.inf)
+        ref = full.argmax(axis=-1)[:, None]
+        # Differences of offsets and of locals separately: exact where offsets coincide.
+        rel = (offset - np.take_along_axis(offset, ref, -1)) + (
+            local - np.take_along_axis(local, ref, -1)
+        )
+        weights = np.exp(np.where(candidate, rel, -np.inf))
+        w_bar[bad] = weights / weights.sum(axis=-1, keepdims=True)
     return raw, w_bar
 
 
@@ -316,7 +350,7 @@ def firing(net: CompiledNetwork, x: FloatArray) -> tuple[FloatArray, FloatArray]
     if nan_rows.any():
         # Evaluate a harmless stand-in so no ufunc sees NaN (some warn), then mark the rows.
         x = np.where(nan_rows[:, None], 0.0, x)
-    raw, w_bar = normalise(*log_firing(net, clamp(net, x)))
+    raw, w_bar = normalise(log_firing(net, clamp(net, x)))
     if nan_rows.any():
         raw[nan_rows] = np.nan
         w_bar[nan_rows] = np.nan

@@ -157,7 +157,8 @@ def train_gradient_descent(
     for epoch in range(epochs + 1):
         w_bar, f, out = _compiled.forward(current.compiled, xb)
         error = out - yb
-        loss = float(np.mean(error**2))
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
+            loss = float(np.mean(error**2))
         if not math.isfinite(loss):
             raise TrainingDivergedError(
                 f"{net.name}: loss became {loss} at epoch {epoch}; "
@@ -166,15 +167,10 @@ def train_gradient_descent(
         history.append(loss)
         if epoch == epochs:
             break
-        premise = current.premise_vector()
-        consequent = current.consequent_vector()
-        if train_premise:
-            grad = _premise_gradients(current, xb, w_bar, f, out)
-            step = learning_rate * scale * np.einsum("bo,bop->p", error, grad)
-            premise = _project(current, premise - step)
-        if train_consequent:
-            grad = _consequent_gradients(current, xb, w_bar)
-            consequent = consequent - learning_rate * scale * np.einsum("bo,bop->p", error, grad)
+        rate = learning_rate * scale
+        premise, consequent = _step(
+            current, xb, error, w_bar, f, out, rate, train_premise, train_consequent
+        )
         if not (np.isfinite(premise).all() and np.isfinite(consequent).all()):
             raise TrainingDivergedError(
                 f"{net.name}: parameters became non-finite at epoch {epoch}; "
@@ -182,6 +178,31 @@ def train_gradient_descent(
             )
         current = current.with_parameters(premise, consequent)
     return current, history
+
+
+def _step(
+    net: TSNetwork,
+    xb: FloatArray,
+    error: FloatArray,
+    w_bar: FloatArray,
+    f: FloatArray,
+    out: FloatArray,
+    rate: float,
+    train_premise: bool,
+    train_consequent: bool,
+) -> tuple[FloatArray, FloatArray]:
+    """One steepest-descent update; ``rate`` already includes the MSE's 2 / (B * O)."""
+    premise = net.premise_vector()
+    consequent = net.consequent_vector()
+    # Huge learning rates overflow to inf here; the caller turns that into an error.
+    with np.errstate(over="ignore", invalid="ignore"):
+        if train_premise:
+            grad = _premise_gradients(net, xb, w_bar, f, out)
+            premise = _project(net, premise - rate * np.einsum("bo,bop->p", error, grad))
+        if train_consequent:
+            grad = _consequent_gradients(net, xb, w_bar)
+            consequent = consequent - rate * np.einsum("bo,bop->p", error, grad)
+    return premise, consequent
 
 
 def _project(net: TSNetwork, premise: FloatArray) -> FloatArray:
