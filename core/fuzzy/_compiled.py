@@ -79,7 +79,10 @@ class CompiledNetwork:
     n_rules: int
     terms: TermTable
     incidence: FloatArray  # (R, T) 1.0 where rule i uses term t
-    rule_uses_input: FloatArray  # (R, n) 1.0 where rule i tests input k
+    # Transposes stored contiguous: multithreaded BLAS is far slower on a transposed view
+    # when the cores are busy (measured 7.5 ms instead of 0.04 ms for 1000 x 12 @ 12 x 81).
+    incidence_t: FloatArray  # (T, R)
+    rule_uses_input_t: FloatArray  # (n, R) 1.0 where rule i tests input k
     clamp_lo: FloatArray  # (n,)
     clamp_hi: FloatArray  # (n,)
     # Smooth block: z = (x[input] - centre) * scale, g = z^2 (gaussian) or softplus(z)
@@ -177,9 +180,12 @@ def compile_network(
     linear_aug = np.hstack([coef.reshape(n_rules, -1), ones])
     arrays: dict[str, npt.NDArray[np.generic]] = {
         "incidence": incidence,
-        "rule_uses_input": np.array(
-            [[0.0 if t is None else 1.0 for t in ante] for ante in antecedents]
-        ).reshape(n_rules, n_inputs),
+        "incidence_t": np.ascontiguousarray(incidence.T),
+        "rule_uses_input_t": np.ascontiguousarray(
+            np.array([[0.0 if t is None else 1.0 for t in ante] for ante in antecedents])
+            .reshape(n_rules, n_inputs)
+            .T
+        ),
         "clamp_lo": lo,
         "clamp_hi": hi,
         "smooth_terms": smooth,
@@ -263,24 +269,30 @@ def log_firing(net: CompiledNetwork, xc: FloatArray) -> LogFiring:
     """Exact layer 2 in log space for clamped inputs ``xc`` (B, n); see :class:`LogFiring`."""
     batch = xc.shape[0]
     log_mu = np.zeros((batch, len(net.terms.mfs)))
-    is_zero = np.zeros((batch, len(net.terms.mfs)), dtype=np.bool_)
     if net.smooth_terms.size:
         z = (xc[:, net.smooth_input] - net.smooth_centre) * net.smooth_scale
         log_mu[:, net.smooth_terms] = -_smooth_g(net, z)
-    if net.tri_terms.size:
-        mu = _triangles(net, xc[:, net.tri_input])
-        tri_zero = mu <= 0.0
-        log_mu[:, net.tri_terms] = np.log(np.where(tri_zero, 1.0, mu))
-        is_zero[:, net.tri_terms] = tri_zero
+    if not net.tri_terms.size:  # nothing can be exactly zero
+        best = np.maximum.reduceat(log_mu, net.terms.first_term[:-1], axis=1)
+        return LogFiring(
+            local=(log_mu - best[:, net.terms.input_of_term]) @ net.incidence_t,
+            offset=best @ net.rule_uses_input_t,
+            zeros=np.zeros((batch, net.n_rules)),
+        )
+    is_zero = np.zeros((batch, len(net.terms.mfs)), dtype=np.bool_)
+    mu = _triangles(net, xc[:, net.tri_input])
+    tri_zero = mu <= 0.0
+    log_mu[:, net.tri_terms] = np.log(np.where(tri_zero, 1.0, mu))
+    is_zero[:, net.tri_terms] = tri_zero
     best = np.maximum.reduceat(
         np.where(is_zero, -np.inf, log_mu), net.terms.first_term[:-1], axis=1
     )
     best = np.where(np.isfinite(best), best, 0.0)  # an input whose terms are all zero
     shifted = np.where(is_zero, 0.0, log_mu - best[:, net.terms.input_of_term])
     return LogFiring(
-        local=shifted @ net.incidence.T,
-        offset=best @ net.rule_uses_input.T,
-        zeros=is_zero.astype(np.float64) @ net.incidence.T,
+        local=shifted @ net.incidence_t,
+        offset=best @ net.rule_uses_input_t,
+        zeros=is_zero.astype(np.float64) @ net.incidence_t,
     )
 
 
