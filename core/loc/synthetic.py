@@ -325,12 +325,15 @@ def run_position_case(
     params: PositionFilterParams | None = None,
     encoder_frame: Literal["measured_heading", "true_heading"] | None = None,
     static_method: Literal["filter", "least_squares"] = "filter",
+    standardise_noise: bool | None = None,
 ) -> dict[str, object]:
     """Run one thesis case with a seeded generator; return metrics beside the thesis's figures.
 
     ``encoder_frame`` overrides the case's (the listing's "measured_heading"): "true_heading"
     makes the heading error matter, as it does on a real robot. ``static_method`` chooses how
-    the static-initialisation case finds its start (thesis: "filter").
+    the static-initialisation case finds its start (thesis: "filter"). ``standardise_noise``
+    overrides the listing's exact-moments noise: with it, a static phase's RSSI averages to
+    the noise-free value, which flatters any averaging estimator.
     """
     cases = position_cases()
     if name not in cases:
@@ -338,6 +341,8 @@ def run_position_case(
     case = cases[name]
     if encoder_frame is not None:
         case = replace(case, config=replace(case.config, encoder_frame=encoder_frame))
+    if standardise_noise is not None:
+        case = replace(case, config=replace(case.config, standardise_noise=standardise_noise))
     params = params or PositionFilterParams()
     rng = np.random.default_rng(seed)
     x0 = np.zeros(6)
@@ -375,6 +380,8 @@ def run_position_case(
         "filter": filter,
         "seed": seed,
         "encoder_frame": case.config.encoder_frame,
+        "standardise_noise": case.config.standardise_noise,
+        "static_method": static_method if case.static_init_s > 0.0 else None,
         "n_samples": run.n,
         **position_errors(run.truth_xy_m, est, run.time_s),
         "gated_rssi": filt.gated_count,

@@ -143,3 +143,21 @@ def test_real_encoders_need_an_encoder_r_that_covers_the_heading_error() -> None
     )
     assert isinstance(thesis_r["rmse_2d_m"], float) and thesis_r["rmse_2d_m"] > 3.0
     assert isinstance(consistent["rmse_2d_m"], float) and consistent["rmse_2d_m"] < 1.0
+
+
+def test_a_least_squares_static_fix_beats_the_thesis_static_phase() -> None:
+    # Plain noise: the listing's exact-moment noise would make any average noise-free.
+    thesis = run_position_case("circle_static_init", "ekf", seed=1, standardise_noise=False)
+    fix = run_position_case(
+        "circle_static_init",
+        "ekf",
+        seed=1,
+        static_method="least_squares",
+        standardise_noise=False,
+    )
+    assert fix["static_method"] == "least_squares" and fix["standardise_noise"] is False
+    thesis_xy, fix_xy = thesis["static_estimate_xy_m"], fix["static_estimate_xy_m"]
+    assert isinstance(thesis_xy, tuple) and isinstance(fix_xy, tuple)
+    assert math.dist(fix_xy, (5.0, 10.0)) < 1.0 < math.dist(thesis_xy, (5.0, 10.0))
+    assert isinstance(fix["rmse_2d_m"], float) and isinstance(thesis["rmse_2d_m"], float)
+    assert fix["rmse_2d_m"] < thesis["rmse_2d_m"]
