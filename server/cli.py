@@ -18,11 +18,13 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from core.bench.episode import EpisodeConfig, EpisodeResult, run_episode
 from core.bench.runner import default_maps_dir, make_jobs, profile, run_jobs, summarise
 from core.maps import Goal, Map, StartPose, load_map
+from core.maps.scenarios import load_real_scenarios
 from core.nav.registry import controller_names, make_navigator
 from core.robots import load_robot, robot_names
 from core.sim import SimConfig, parse_noise
@@ -180,11 +182,24 @@ def _print_run(res: EpisodeResult) -> None:
     )
 
 
+def _real_scenarios(index: Path) -> list[Map]:
+    """The scenarios of a ``worlds/scenarios.json`` index, one map per scenario (named by id)."""
+    try:
+        entries = load_real_scenarios(index.parent.parent)
+    except (ValueError, OSError) as exc:
+        raise UsageError(f"--maps {index}: {exc}") from exc
+    return [replace(m, name=str(entry.get("id", m.name))) for m, _s, _g, entry in entries]
+
+
 def _collect_maps(specs: Sequence[str]) -> list[Map]:
     maps: list[Map] = []
     for spec in specs:
         p = Path(spec)
-        if p.is_dir():
+        if p.is_dir() and (p / "scenarios.json").is_file():
+            maps.extend(_real_scenarios(p / "scenarios.json"))
+        elif p.name == "scenarios.json" and p.is_file():
+            maps.extend(_real_scenarios(p))
+        elif p.is_dir():
             files = sorted(p.glob("*.json"))
             if not files:
                 raise UsageError(f"--maps {spec}: the folder holds no .json maps")

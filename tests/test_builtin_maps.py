@@ -46,17 +46,18 @@ ROBOT_RADIUS_M = 0.40  # P3-AT circumscribed radius; the car (0.35 m) is smaller
 CLEARANCE_M = 0.6
 
 # Per map: the narrowest passage its runs need (m), and for maps that are meant to be tight,
-# the width no route may offer (m). Both are checked by inflating obstacles by half the width.
+# the width no route may offer (m). Doors and gaps are about 2 m: the widest opening the
+# reactive navigator needs to pass a door it meets at an angle (README, "Limits"). Both are checked by inflating obstacles by half the width.
 PASSAGES_M: dict[str, tuple[float, float | None]] = {
     "parallel_walls": (2.0, None),
     "cluttered": (1.0, None),
-    "rooms": (1.2, 1.5),
+    "rooms": (1.8, 2.1),
     "u_trap": (1.6, None),
     "double_walls": (1.6, None),
-    "narrow_passages": (1.1, 1.5),
+    "narrow_passages": (2.0, 2.3),
     "maze_middle": (1.8, None),
     "maze_corner": (1.8, None),
-    "autolab16": (1.2, 1.5),
+    "autolab16": (1.8, 2.1),
 }
 BUILTIN = sorted(PASSAGES_M)
 

@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from core.maps.model import Map
 from core.nav.behaviours import (
@@ -65,7 +66,6 @@ class BBFHNavigator:
         self._forces: SectorForces = ZERO_FORCES
         self._mode = GOAL_SEEKING
         self._arbiter_raw = float(GOAL_SEEKING)
-        self._firing: FloatArray = np.zeros(0)
         self._turn_deg = 0.0
         self._speed_factor = 0.0
         self._steering_deg = 0.0
@@ -76,7 +76,8 @@ class BBFHNavigator:
         self._reverse_drive = False
         self._oa_sign = 0.0
         k = max(1, self.params.range_median_window)
-        self._range_history = np.full((self._mount_x.size, k), np.nan)
+        self._range_history = np.zeros((self._mount_x.size, k))
+        self._range_count = np.zeros(self._mount_x.size, dtype=np.intp)
 
     @property
     def goal_reached(self) -> bool:
@@ -95,7 +96,8 @@ class BBFHNavigator:
     def explain(self) -> dict[str, object]:
         esc = self.escape.status()
         labels = [r.label for r in self.behaviours.arbiter.rules]
-        firing = {lab: round(float(w), 4) for lab, w in zip(labels, self._firing, strict=False)}
+        weights = self.behaviours.arbiter_firing(self._forces, self._heading_error_deg)
+        firing = {lab: round(float(w), 4) for lab, w in zip(labels, weights.ravel(), strict=True)}
         return {
             "controller": self.name,
             "forces": self._forces.as_dict(),
@@ -138,43 +140,45 @@ class BBFHNavigator:
                 f"observation has {ranges.size} sonar ranges, robot {self.robot.name} has "
                 f"{self._mount_x.size} sonars"
             )
-        fresh = np.asarray(obs.sonar_fresh, dtype=bool) & np.isfinite(ranges)
-        ranges = self._filter_ranges(ranges, fresh)
-        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
-        if self.params.grid.clear_decrement > 0.0 and fresh.any():
-            mx, my = self._mount_x[fresh], self._mount_y[fresh]
-            self.grid.clear_beams(
-                pose.x_m + c * mx - s * my,
-                pose.y_m + s * mx + c * my,
-                pose.heading_rad + self._mount_h[fresh],
-                ranges[fresh],
-            )
-        use = (
-            fresh
-            & (ranges <= self.params.grid.max_update_range_m)
-            & (ranges >= self.robot.sonar_min_range_m)
-        )
-        if not use.any():
-            self._hits = 0
+        idx = np.flatnonzero(np.asarray(obs.sonar_fresh, dtype=bool) & np.isfinite(ranges))
+        self._hits = 0
+        if idx.size == 0:
             return
-        mx, my, mh, r = self._mount_x[use], self._mount_y[use], self._mount_h[use], ranges[use]
+        r = self._filter_ranges(idx, ranges[idx])
+        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
+        mx, my = self._mount_x[idx], self._mount_y[idx]
         ox = pose.x_m + c * mx - s * my
         oy = pose.y_m + s * mx + c * my
-        beam = pose.heading_rad + mh
-        self._hits = self.grid.add_hits(ox + r * np.cos(beam), oy + r * np.sin(beam))
+        beam = pose.heading_rad + self._mount_h[idx]
+        cb, sb = np.cos(beam), np.sin(beam)
+        self.grid.clear_beams(ox, oy, cb, sb, r)
+        hit = (r <= self.params.grid.max_update_range_m) & (r >= self.robot.sonar_min_range_m)
+        if hit.any():
+            self._hits = self.grid.add_hits(ox[hit] + r[hit] * cb[hit], oy[hit] + r[hit] * sb[hit])
 
-    def _filter_ranges(self, ranges: FloatArray, fresh: np.ndarray) -> FloatArray:
-        """Per-sonar running median over the last ``range_median_window`` fresh readings."""
+    def _filter_ranges(self, idx: npt.NDArray[np.intp], fresh_ranges: FloatArray) -> FloatArray:
+        """Running median of each sonar's last ``range_median_window`` fresh readings.
+
+        ``idx`` are the sonars that fired; until a sonar has a full window its readings
+        pass through unfiltered.
+        """
         k = self.params.range_median_window
         if k <= 1:
-            return ranges
-        hist = self._range_history
-        hist[fresh] = np.roll(hist[fresh], 1, axis=1)
-        hist[fresh, 0] = ranges[fresh]
-        out = ranges.copy()
-        rows = hist[fresh]
-        # Fresh rows hold at least their newest reading, so no slice is all NaN.
-        out[fresh] = np.nanmedian(rows, axis=1) if np.isnan(rows).any() else np.median(rows, axis=1)
+            return fresh_ranges
+        slot = self._range_count[idx] % k
+        self._range_history[idx, slot] = fresh_ranges
+        self._range_count[idx] += 1
+        full = self._range_count[idx] >= k
+        if not full.any():
+            return fresh_ranges
+        h = self._range_history[idx[full]]
+        if k == 3:
+            a, b, c = h[:, 0], h[:, 1], h[:, 2]
+            med = np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
+        else:
+            med = np.median(h, axis=1)
+        out = fresh_ranges.copy()
+        out[full] = med
         return out
 
     def _step(self, obs: Observation) -> Command:
@@ -204,12 +208,10 @@ class BBFHNavigator:
             obs.time_s, pose.x_m, pose.y_m, dist, forces, abs(self._command.speed_mps) > 1e-3
         )
         locked = self.escape.locked_wall_side
-        mode, raw, firing = self.behaviours.arbitrate(forces, herr, self.params.arbiter_decision)
-        self._arbiter_raw, self._firing = raw, firing
-        if locked:
+        mode, raw = self.behaviours.arbitrate(forces, herr, self.params.arbiter_decision)
+        self._arbiter_raw = raw
+        if locked and mode != OBSTACLE_AVOIDANCE:
             mode = WALL_FOLLOWING_LEFT if locked == "left" else WALL_FOLLOWING_RIGHT
-            if forces.north >= self.params.escape.blocked_north_force:
-                mode = OBSTACLE_AVOIDANCE
         if mode != OBSTACLE_AVOIDANCE:
             self._oa_sign = 0.0
         self._mode = mode

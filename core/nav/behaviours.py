@@ -13,8 +13,11 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from core.fuzzy import TSNetwork, load_network
+import numpy as np
+
+from core.fuzzy import Rule, TSNetwork, load_network
 from core.nav.sectors import SectorForces
+from core.types import FloatArray
 
 GOAL_SEEKING = 2
 OBSTACLE_AVOIDANCE = 0
@@ -50,7 +53,17 @@ class Behaviours:
         self.wall_following_left: TSNetwork = load_network(files["wall_following_left"])
         self.wall_following_right: TSNetwork = load_network(files["wall_following_right"])
         self.arbiter: TSNetwork = load_network(files["arbiter"])
-        self._arbiter_modes = [r.consequent[0] for r in self.arbiter.rules]
+        # The arbiter's rules again with one-hot consequents (wall right, avoid, wall left,
+        # goal): one fast evaluation gives each mode's summed normalised firing.
+        self._votes = TSNetwork(
+            "arbiter_votes",
+            self.arbiter.inputs,
+            ["wall_following_right", "obstacle_avoidance", "wall_following_left", "goal_seeking"],
+            [
+                Rule(r.antecedent, _one_hot(int(round(r.consequent[0])) + 1, 4), label=r.label)
+                for r in self.arbiter.rules
+            ],
+        )
 
     def steer(self, turn_deg: float, max_steering_deg: float) -> float:
         """Low-level steering: goal seeking toward a sub-goal at heading + turn.
@@ -99,17 +112,29 @@ class Behaviours:
 
     def arbitrate(
         self, forces: SectorForces, heading_error_deg: float, decision: str
-    ) -> tuple[int, float, list[float]]:
-        """Pick a mode; returns (mode, raw network output, normalised rule firings)."""
-        x = (forces.north, forces.west, forces.east, heading_error_deg)
-        _, firing = self.arbiter.firing(x)
-        w = [float(v) for v in firing]
-        raw = sum(wi * m for wi, m in zip(w, self._arbiter_modes, strict=True))
+    ) -> tuple[int, float]:
+        """Pick a mode; returns (mode, the arbiter network's raw output).
+
+        ``decision == "round"`` rounds the network's output as the thesis's listings did;
+        ``"argmax"`` picks the mode whose rules fire most in total.
+        """
+        votes = self._votes.evaluate_one(
+            (forces.north, forces.west, forces.east, heading_error_deg)
+        )
+        raw = -votes[0] + votes[2] + 2.0 * votes[3]
         if decision == "round":
             mode = int(max(-1, min(2, math.floor(raw + 0.5))))
         else:
-            votes: dict[int, float] = {}
-            for wi, m in zip(w, self._arbiter_modes, strict=True):
-                votes[int(m)] = votes.get(int(m), 0.0) + wi
-            mode = max(votes, key=lambda k: votes[k])
-        return mode, raw, w
+            mode = max(range(4), key=lambda i: votes[i]) - 1
+        return mode, raw
+
+    def arbiter_firing(self, forces: SectorForces, heading_error_deg: float) -> FloatArray:
+        """Normalised firing of each of the 81 arbiter rules (for explanations)."""
+        _, firing = self.arbiter.firing(
+            (forces.north, forces.west, forces.east, heading_error_deg)
+        )
+        return firing
+
+
+def _one_hot(index: int, size: int) -> tuple[float, ...]:
+    return tuple(1.0 if i == index else 0.0 for i in range(size))

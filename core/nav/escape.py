@@ -41,6 +41,7 @@ class EscapeMonitor:
         self._best_time_s = 0.0
         self._trap_distance_m = math.inf
         self._follow_until_s = 0.0
+        self._wall_seen_s = 0.0
         self._cooldown_until_s = 0.0
 
     @property
@@ -80,12 +81,21 @@ class EscapeMonitor:
                 if self.trigger == "no_progress":
                     self.state = "follow"
                     self._follow_until_s = time_s + p.follow_max_s
+                    self._wall_seen_s = time_s
                 else:
                     self._finish(time_s, goal_distance_m)
             return
         if self.state == "follow":
+            side = (
+                forces.west + forces.north_west
+                if self.wall_side == "left"
+                else forces.east + forces.north_east
+            )
+            if side >= p.lost_wall_force:
+                self._wall_seen_s = time_s
             closer = goal_distance_m < self._trap_distance_m - p.follow_release_margin_m
-            if closer or time_s >= self._follow_until_s:
+            lost = time_s - self._wall_seen_s >= p.lost_wall_s
+            if closer or lost or time_s >= self._follow_until_s:
                 self._finish(time_s, goal_distance_m)
             return
 

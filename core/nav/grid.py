@@ -63,6 +63,10 @@ class CertaintyGrid:
         self.origin_xy_m = (0.0, 0.0)
         self.recentres = 0
         self._centre = n // 2
+        p = self.params
+        # Samples along a beam, 0.75 cell apart so that no cell on the axis is skipped by
+        # more than a corner.
+        self._clear_samples_m = np.arange(0.5 * p.cell_m, p.max_update_range_m, 0.75 * p.cell_m)
 
     def reset(self, x_m: float, y_m: float) -> None:
         """Clear the grid and put the robot at the centre of the centre cell."""
@@ -113,24 +117,30 @@ class CertaintyGrid:
         self,
         origins_x_m: FloatArray,
         origins_y_m: FloatArray,
-        headings_rad: FloatArray,
+        cos_heading: FloatArray,
+        sin_heading: FloatArray,
         ranges_m: FloatArray,
     ) -> None:
-        """Lower the cells along each beam's axis up to ``clear_margin_m`` before its echo."""
+        """Lower the cells along each beam's axis up to ``clear_margin_m`` before its echo.
+
+        Beams start at the sonar origins and point along (cos_heading, sin_heading).
+        """
         p = self.params
         if p.clear_decrement <= 0.0 or origins_x_m.size == 0:
             return
         reach = np.minimum(ranges_m, p.max_update_range_m) - p.clear_margin_m
-        t = np.arange(0.5 * p.cell_m, p.max_update_range_m, 0.5 * p.cell_m)
+        t = self._clear_samples_m
         along = t[None, :] <= reach[:, None]
-        xs = origins_x_m[:, None] + t[None, :] * np.cos(headings_rad)[:, None]
-        ys = origins_y_m[:, None] + t[None, :] * np.sin(headings_rad)[:, None]
-        cols = np.floor((xs[along] - self.origin_xy_m[0]) / p.cell_m).astype(np.intp)
-        rows = np.floor((ys[along] - self.origin_xy_m[1]) / p.cell_m).astype(np.intp)
+        xs = origins_x_m[:, None] + t[None, :] * cos_heading[:, None]
+        ys = origins_y_m[:, None] + t[None, :] * sin_heading[:, None]
+        cols = ((xs[along] - self.origin_xy_m[0]) * (1.0 / p.cell_m)).astype(np.intp)
+        rows = ((ys[along] - self.origin_xy_m[1]) * (1.0 / p.cell_m)).astype(np.intp)
         n = p.global_cells
         inside = (rows >= 0) & (rows < n) & (cols >= 0) & (cols < n)
-        flat = np.unique(rows[inside] * n + cols[inside])
+        flat = rows[inside] * n + cols[inside]
         cells = self.cells.reshape(-1)
+        # Repeated indices read the same old value and write the same new one: each
+        # cell on any beam is lowered once per sweep.
         cells[flat] = np.maximum(cells[flat] - p.clear_decrement, 0.0)
 
     def decay(self, x_m: float, y_m: float, dt_s: float) -> None:

@@ -28,8 +28,9 @@ class EscapeParams:
     ``reverse_steps`` steps with speed and steering negated (the thesis), then, after a
     no-progress trigger, follow the wall on the side away from the goal until the robot
     is ``follow_release_margin_m`` closer to the goal than where it was trapped, or
-    ``follow_max_s`` passes (a bug-style boundary following). ``cooldown_s`` after an
-    escape before another can trigger.
+    ``follow_max_s`` passes, or the wall has been lost (its side force below
+    ``lost_wall_force`` for ``lost_wall_s``): a bug-style boundary following. ``cooldown_s``
+    after an escape before another can trigger.
     """
 
     enabled: bool = True
@@ -42,6 +43,8 @@ class EscapeParams:
     progress_min_m: float = 0.5
     follow_max_s: float = 60.0
     follow_release_margin_m: float = 0.3
+    lost_wall_force: float = 1.0
+    lost_wall_s: float = 4.0
     cooldown_s: float = 3.0
 
 
