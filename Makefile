@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/nfnav run --map $(MAP) --plot $(PLOT)
+	$(BIN)/nfnav run --map $(MAP) --robot p3at --plot $(PLOT)
 	@echo "trajectory plot written to $(PLOT)"
 
 lint: $(STAMP)

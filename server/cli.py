@@ -14,6 +14,7 @@ bad input (with a message on stderr saying what to change).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
@@ -28,6 +29,7 @@ from core.maps.scenarios import load_real_scenarios
 from core.nav.registry import controller_names, make_navigator
 from core.robots import load_robot, robot_names
 from core.sim import SimConfig, parse_noise
+from server.commands import COMMAND_MODULES
 
 DEFAULT_MAP = "cluttered"
 
@@ -135,9 +137,7 @@ def _robot(name: str) -> None:
 
 def _controller(name: str) -> None:
     if name not in controller_names():
-        raise UsageError(
-            f"--controller {name!r}: choose one of {', '.join(controller_names())}"
-        )
+        raise UsageError(f"--controller {name!r}: choose one of {', '.join(controller_names())}")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -265,15 +265,41 @@ def _print_table(results: list[EpisodeResult], summary: dict[str, object]) -> No
     from rich.table import Table
 
     table = Table(title="nfnav bench")
-    for col in ("map", "start", "goal", "robot", "controller", "noise", "seed", "ok",
-                "coll.", "time s", "path m", "esc.", "steer var", "power", "step us"):
+    for col in (
+        "map",
+        "start",
+        "goal",
+        "robot",
+        "controller",
+        "noise",
+        "seed",
+        "ok",
+        "coll.",
+        "time s",
+        "path m",
+        "esc.",
+        "steer var",
+        "power",
+        "step us",
+    ):
         table.add_column(col)
     for r in results:
         table.add_row(
-            r.map, r.start, r.goal, r.robot, r.controller, r.noise, str(r.seed),
-            "yes" if r.success else "NO", str(r.collisions), f"{r.time_s:.1f}",
-            f"{r.path_length_m:.1f}", str(r.escapes), f"{r.steer_variation_rad:.1f}",
-            f"{r.control_power:.1f}", f"{r.step_time_us['median']:.0f}",
+            r.map,
+            r.start,
+            r.goal,
+            r.robot,
+            r.controller,
+            r.noise,
+            str(r.seed),
+            "yes" if r.success else "NO",
+            str(r.collisions),
+            f"{r.time_s:.1f}",
+            f"{r.path_length_m:.1f}",
+            str(r.escapes),
+            f"{r.steer_variation_rad:.1f}",
+            f"{r.control_power:.1f}",
+            f"{r.step_time_us['median']:.0f}",
         )
     console = Console()
     console.print(table)
@@ -285,14 +311,20 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run one closed-loop episode on the simulator")
-    run.add_argument("--map", default=DEFAULT_MAP, help="map file (.json .png .pgm .yaml .map) or built-in name")
+    run.add_argument(
+        "--map", default=DEFAULT_MAP, help="map file (.json .png .pgm .yaml .map) or built-in name"
+    )
     run.add_argument("--size", help="for bitmaps: world size WxH in metres")
     run.add_argument("--resolution", type=float, help="for bitmaps: metres per pixel")
     run.add_argument("--start", help="start name from the map, or x,y,deg")
     run.add_argument("--goal", help="goal name from the map, or x,y")
     run.add_argument("--robot", help=f"robot: {', '.join(robot_names())} (default: the map's)")
     run.add_argument("--controller", default="bbfh", help=f"one of {', '.join(controller_names())}")
-    run.add_argument("--noise", default="none", help="sonar noise: none, thesis, or SPEC (mult:0.5,dropout:0.02,...)")
+    run.add_argument(
+        "--noise",
+        default="none",
+        help="sonar noise: none, thesis, or SPEC (mult:0.5,dropout:0.02,...)",
+    )
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--max-time", type=float, default=300.0, help="simulated seconds")
     run.add_argument("--plot", help="write the trajectory to this PNG")
@@ -307,10 +339,15 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seeds", type=int, default=1)
     bench.add_argument("--workers", type=int, default=1, help="processes to use")
     bench.add_argument("--max-time", type=float, default=300.0)
-    bench.add_argument("--profile", action="store_true", help="measure step time and real-time factor")
+    bench.add_argument(
+        "--profile", action="store_true", help="measure step time and real-time factor"
+    )
     bench.add_argument("--map", help="with --profile: the map to profile on")
     bench.add_argument("--json", action="store_true")
     bench.set_defaults(func=cmd_bench)
+
+    for module_name in COMMAND_MODULES:
+        importlib.import_module(f"server.commands.{module_name}").register(sub)
     return parser
 
 

@@ -47,7 +47,8 @@ CLEARANCE_M = 0.6
 
 # Per map: the narrowest passage its runs need (m), and for maps that are meant to be tight,
 # the width no route may offer (m). Doors and gaps are about 2 m: the widest opening the
-# reactive navigator needs to pass a door it meets at an angle (README, "Limits"). Both are checked by inflating obstacles by half the width.
+# reactive navigator needs to pass a door it meets at an angle (README, "Limits").
+# Both are checked by inflating obstacles by half the width.
 PASSAGES_M: dict[str, tuple[float, float | None]] = {
     "parallel_walls": (2.0, None),
     "cluttered": (1.0, None),

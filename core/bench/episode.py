@@ -16,17 +16,17 @@ Metrics (JSON keys of ``nfnav run --json``):
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
+from core.loop import ControlLoop
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
 from core.robots import RobotSpec
 from core.sim import SimConfig, Simulator
-from core.types import Command, FloatArray, Observation, Pose2D
+from core.types import Command, FloatArray, Pose2D
 
 PoseSource = Literal["truth"]
 
@@ -127,6 +127,7 @@ def run_episode(
     sim_cfg = sim_config or SimConfig()
     sim = Simulator(world_map, robot, Pose2D(start.x_m, start.y_m, start.heading_rad), sim_cfg)
     navigator.reset(world_map)
+    loop = ControlLoop(sim, navigator, (goal.x_m, goal.y_m), cfg.control_period_s)
     trace = Trace() if cfg.record else None
     step_times: list[float] = []
     path = 0.0
@@ -135,24 +136,13 @@ def run_episode(
     last_steer: float | None = None
     prev = sim.pose
     steps = 0
-    max_steps = int(math.ceil(cfg.max_time_s / cfg.control_period_s))
-    goal_xy = (goal.x_m, goal.y_m)
-    for _ in range(max_steps):
-        scan = sim.sense()
-        obs = Observation(
-            time_s=sim.time_s,
-            pose=sim.pose,
-            sonar_ranges_m=scan.ranges_m,
-            sonar_fresh=scan.fresh,
-            goal_xy_m=goal_xy,
-            speed_mps=sim.speed_mps,
-            turn_rate_radps=sim.turn_rate_radps,
-        )
-        t0 = time.perf_counter_ns()
-        command = navigator.step(obs)
-        step_times.append((time.perf_counter_ns() - t0) / 1000.0)
-        if navigator.goal_reached:
+    for _ in range(math.ceil(cfg.max_time_s / cfg.control_period_s)):
+        # A cycle that finds the goal reached sends nothing: the episode ends there.
+        cycle = loop.cycle(act=False)
+        step_times.append(cycle.step_time_us)
+        if cycle.goal_reached:
             break
+        command = cycle.command
         sim.step(command, cfg.control_period_s)
         steps += 1
         steer, steer_norm = steering_measure(command, robot)
@@ -172,7 +162,7 @@ def run_episode(
             trace.speed_mps.append(command.speed_mps)
             trace.turn_rate_radps.append(command.turn_rate_radps)
             trace.steering.append(steer)
-            trace.step_time_us.append(step_times[-1])
+            trace.step_time_us.append(cycle.step_time_us)
             trace.power.append(power)
             if cfg.record_explain:
                 trace.mode.append(str(navigator.explain().get("mode", "")))

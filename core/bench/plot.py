@@ -7,14 +7,15 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.patches import Circle, Polygon  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle, Polygon
 
-from core.bench.episode import EpisodeResult  # noqa: E402
-from core.maps.model import Goal, Map, StartPose  # noqa: E402
+from core.bench.episode import EpisodeResult
+from core.maps.model import Goal, Map, StartPose
 
 
-def draw_map(ax: plt.Axes, world_map: Map) -> None:
+def draw_map(ax: Axes, world_map: Map) -> None:
     b = world_map.bounds
     ax.plot(
         [b.xmin_m, b.xmax_m, b.xmax_m, b.xmin_m, b.xmin_m],

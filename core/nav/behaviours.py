@@ -13,8 +13,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from core.fuzzy import Rule, TSNetwork, load_network
 from core.nav.sectors import SectorForces
 from core.types import FloatArray
@@ -60,7 +58,7 @@ class Behaviours:
             self.arbiter.inputs,
             ["wall_following_right", "obstacle_avoidance", "wall_following_left", "goal_seeking"],
             [
-                Rule(r.antecedent, _one_hot(int(round(r.consequent[0])) + 1, 4), label=r.label)
+                Rule(r.antecedent, _one_hot(round(r.consequent[0]) + 1, 4), label=r.label)
                 for r in self.arbiter.rules
             ],
         )
@@ -130,9 +128,7 @@ class Behaviours:
 
     def arbiter_firing(self, forces: SectorForces, heading_error_deg: float) -> FloatArray:
         """Normalised firing of each of the 81 arbiter rules (for explanations)."""
-        _, firing = self.arbiter.firing(
-            (forces.north, forces.west, forces.east, heading_error_deg)
-        )
+        _, firing = self.arbiter.firing((forces.north, forces.west, forces.east, heading_error_deg))
         return firing
 
 

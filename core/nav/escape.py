@@ -121,9 +121,11 @@ class EscapeMonitor:
             self.trigger_counts[trigger] = self.trigger_counts.get(trigger, 0) + 1
             self.steps_left = p.reverse_steps
             self._trap_distance_m = min(self._best_distance_m, goal_distance_m)
-            self.wall_side = "left" if forces.west + forces.north_west >= (
-                forces.east + forces.north_east
-            ) else "right"
+            self.wall_side = (
+                "left"
+                if forces.west + forces.north_west >= (forces.east + forces.north_east)
+                else "right"
+            )
 
     def _finish(self, time_s: float, goal_distance_m: float) -> None:
         self.state = "idle"

@@ -36,7 +36,7 @@ class SectorParams:
 
     def __post_init__(self) -> None:
         h, q, s = self.north_half_width_deg, self.half_sector_deg, self.side_limit_deg
-        if not (0.0 < h and 0.0 < q and h + q <= s <= 180.0):
+        if not (h > 0.0 and q > 0.0 and h + q <= s <= 180.0):
             raise ValueError(
                 "sector angles must satisfy 0 < north_half_width_deg, 0 < half_sector_deg "
                 f"and north_half_width_deg + half_sector_deg <= side_limit_deg <= 180; got "
@@ -97,12 +97,15 @@ class SectorForceCalculator:
         d2 = np.maximum(dx * dx + dy * dy, params.min_distance_m**2)
         self._gain = (params.force_constant / d2).ravel()
         self._bearing = np.arctan2(dy, dx).ravel()
-        h = math.radians(params.north_half_width_deg)
+        north_rad = math.radians(params.north_half_width_deg)
         q = math.radians(params.half_sector_deg)
         side = math.radians(params.side_limit_deg)
         # Bin edges over the relative bearing shifted by +pi (so it lies in [0, 2 pi)):
         # 0 rear | 1 E rear part | 2 EN | 3 NE | 4 NW | 5 WN | 6 W rear part | 7 rear
-        self._edges = np.array([-side, -h - q, -h, 0.0, h, h + q, side]) + math.pi
+        self._edges = (
+            np.array([-side, -north_rad - q, -north_rad, 0.0, north_rad, north_rad + q, side])
+            + math.pi
+        )
 
     def forces(self, window: FloatArray, heading_rad: float) -> SectorForces:
         """Sector forces of an active window (rows along world y) at ``heading_rad``."""

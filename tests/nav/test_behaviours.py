@@ -1,3 +1,4 @@
+import itertools
 import math
 
 import pytest
@@ -14,7 +15,12 @@ def b() -> Behaviours:
 
 def forces(**kw: float) -> SectorForces:
     base = dict(
-        north=0.0, west=0.0, east=0.0, north_west=0.0, north_east=0.0, west_north=0.0,
+        north=0.0,
+        west=0.0,
+        east=0.0,
+        north_west=0.0,
+        north_east=0.0,
+        west_north=0.0,
         east_north=0.0,
     )
     base.update(kw)
@@ -30,7 +36,7 @@ def test_steering_sign_and_limit(b):
     assert abs(b.steer(170.0, 30.0)) <= 30.0
     # Monotone between the limits.
     vals = [b.steer(t, 30.0) for t in range(-60, 61, 5)]
-    assert all(v2 >= v1 - 1e-9 for v1, v2 in zip(vals, vals[1:], strict=False))
+    assert all(v2 >= v1 - 1e-9 for v1, v2 in itertools.pairwise(vals))
 
 
 def test_obstacle_avoidance_turns_away_from_loaded_side(b):
@@ -61,7 +67,7 @@ def test_wall_following_holds_the_wall(b):
 
 
 def test_reverse_goal_seeking_drives_backwards_when_goal_behind(b):
-    steer_ahead, dir_ahead = b.goal_seek_fr(5.0)
+    _steer_ahead, dir_ahead = b.goal_seek_fr(5.0)
     steer_behind, dir_behind = b.goal_seek_fr(175.0)
     assert dir_ahead > 0.5 and dir_behind < -0.5
     assert abs(steer_behind) < 5.0

@@ -63,9 +63,7 @@ def test_no_recentre_before_threshold():
 
 @settings(max_examples=50, deadline=None)
 @given(
-    st.lists(
-        st.tuples(st.floats(-15, 15), st.floats(-15, 15)), min_size=1, max_size=60
-    ),
+    st.lists(st.tuples(st.floats(-15, 15), st.floats(-15, 15)), min_size=1, max_size=60),
     st.floats(-30, 30),
     st.floats(-30, 30),
 )
