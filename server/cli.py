@@ -2,7 +2,7 @@
 
     nfnav run   --map FILE [--start NAME|x,y,deg] [--goal NAME|x,y] [--robot p3at|car]
                 [--controller bbfh] [--noise none|thesis|SPEC] [--seed N] [--max-time S]
-                [--plot PNG] [--json] [--size WxH | --resolution M]
+                [--plot PNG] [--json] [--size WxH | --resolution M] [--pose truth|estimate]
     nfnav bench --maps DIR_OR_FILES... [--robots ...] [--controllers ...] [--noise ...]
                 [--seeds N] [--workers N] [--max-time S] [--json]
     nfnav bench --profile [--map FILE] [--json]
@@ -153,8 +153,25 @@ def cmd_run(args: argparse.Namespace) -> int:
     robot = load_robot(robot_name)
     nav = make_navigator(args.controller, robot)
     sim_cfg = SimConfig(noise=parse_noise(args.noise), seed=args.seed)
+    pose = args.pose or ("estimate" if world_map.access_points else "truth")
+    if pose == "estimate" and not world_map.access_points:
+        print(
+            f"nfnav: note: map {world_map.name!r} has no access points: the estimate runs on "
+            "encoders and IMU only",
+            file=sys.stderr,
+        )
     ep_cfg = EpisodeConfig(max_time_s=args.max_time, record=args.plot is not None)
-    res = run_episode(world_map, robot, start, goal, nav, sim_cfg, ep_cfg, noise_label=args.noise)
+    res = run_episode(
+        world_map,
+        robot,
+        start,
+        goal,
+        nav,
+        sim_cfg,
+        ep_cfg,
+        noise_label=args.noise,
+        pose_source=pose,
+    )
     if args.plot:
         from core.bench.plot import plot_episodes
 
@@ -178,7 +195,9 @@ def _print_run(res: EpisodeResult) -> None:
         f"  collisions {res.collisions}, escapes {res.escapes}, steering variation "
         f"{res.steer_variation_rad:.2f} rad, control power {res.control_power:.1f}\n"
         f"  navigator step {res.step_time_us['median']:.0f} us median, "
-        f"{res.step_time_us['p99']:.0f} us p99"
+        f"{res.step_time_us['p99']:.0f} us p99\n"
+        f"  pose {res.pose}: error {res.pose_rmse_m:.3f} m RMS, heading "
+        f"{res.heading_rmse_deg:.2f} deg RMS"
     )
 
 
@@ -329,6 +348,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--max-time", type=float, default=300.0, help="simulated seconds")
     run.add_argument("--plot", help="write the trajectory to this PNG")
     run.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    run.add_argument(
+        "--pose",
+        choices=("truth", "estimate"),
+        help="what the navigator drives on: the true pose, or the localiser's estimate from "
+        "simulated encoders, IMU and RSSI (default: estimate when the map has access points)",
+    )
     run.set_defaults(func=cmd_run)
 
     bench = sub.add_parser("bench", help="run every scenario of several maps")

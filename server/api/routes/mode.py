@@ -1,0 +1,51 @@
+"""Mode (stop / auto / teleop / behaviour locks), teleop commands and the controller."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from core.nav.registry import controller_names
+from server.api.deps import Controller, SessionDep, Viewer
+from server.schemas import ControllerIn, ControllerOut, ModeIn, ModeOut, TeleopIn, TeleopOut
+from server.session import BEHAVIOUR_LOCKS, RobotSession
+
+router = APIRouter(prefix="/api", tags=["mode"], dependencies=[Viewer])
+
+
+def mode_out(session: RobotSession) -> ModeOut:
+    locks = callable(getattr(session.navigator, "lock_behaviour", None))
+    modes = ["stop", "auto", "teleop"] + ([f"lock:{b}" for b in BEHAVIOUR_LOCKS] if locks else [])
+    return ModeOut(mode=session.mode, modes=modes, locks_supported=locks)
+
+
+@router.get("/mode")
+async def get_mode(session: SessionDep) -> ModeOut:
+    return mode_out(session)
+
+
+@router.put("/mode")
+async def put_mode(body: ModeIn, session: SessionDep, _c: Controller) -> ModeOut:
+    session.set_mode(body.mode)
+    return mode_out(session)
+
+
+@router.post("/teleop")
+async def teleop(body: TeleopIn, session: SessionDep, _c: Controller) -> TeleopOut:
+    """One teleop command; send one at least every deadman period or the robot stops."""
+    cmd = session.teleop(body.speed_mps, body.turn_rate_radps)
+    return TeleopOut(
+        speed_mps=cmd.speed_mps,
+        turn_rate_radps=cmd.turn_rate_radps,
+        deadman_s=session.settings.teleop_deadman_s,
+    )
+
+
+@router.get("/controller")
+async def get_controller(session: SessionDep) -> ControllerOut:
+    return ControllerOut(name=session.controller, available=controller_names())
+
+
+@router.put("/controller")
+async def put_controller(body: ControllerIn, session: SessionDep, _c: Controller) -> ControllerOut:
+    session.set_controller(body.name)
+    return ControllerOut(name=session.controller, available=controller_names())

@@ -1,0 +1,77 @@
+"""Run control: start, pause, step, reset, speed; stop and e-stop from any client."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from server.api.deps import Controller, SessionDep, Viewer
+from server.errors import InvalidInputError
+from server.schemas import RunOut, SpeedIn
+from server.session import RobotSession
+from server.settings import SettingsError, parse_speed
+
+router = APIRouter(prefix="/api/run", tags=["run"], dependencies=[Viewer])
+
+
+def run_out(session: RobotSession) -> RunOut:
+    k = session.speed_factor
+    return RunOut(
+        run_state=session.run_state,  # type: ignore[arg-type]
+        mode=session.mode,
+        time_s=session.sim.time_s,
+        speed="max" if k is None else f"{k:g}",
+    )
+
+
+@router.get("")
+async def get_run(session: SessionDep) -> RunOut:
+    return run_out(session)
+
+
+@router.post("/start")
+async def start(session: SessionDep, _c: Controller) -> RunOut:
+    """Run the loop; in mode stop this also switches to auto (the navigator drives)."""
+    session.start_run()
+    return run_out(session)
+
+
+@router.post("/pause")
+async def pause(session: SessionDep, _c: Controller) -> RunOut:
+    session.pause()
+    return run_out(session)
+
+
+@router.post("/step")
+async def step(session: SessionDep, _c: Controller) -> RunOut:
+    """One control cycle while paused or idle."""
+    session.step_once()
+    return run_out(session)
+
+
+@router.post("/reset")
+async def reset(session: SessionDep, _c: Controller) -> RunOut:
+    session.reset()
+    return run_out(session)
+
+
+@router.put("/speed")
+async def set_speed(body: SpeedIn, session: SessionDep, _c: Controller) -> RunOut:
+    try:
+        session.set_speed(parse_speed(body.speed))
+    except SettingsError as exc:
+        raise InvalidInputError(str(exc)) from None
+    return run_out(session)
+
+
+@router.post("/stop")
+async def stop(session: SessionDep) -> RunOut:
+    """Stop the robot now. Needs no token or lease: stop always wins."""
+    session.stop()
+    return run_out(session)
+
+
+@router.post("/estop")
+async def estop(session: SessionDep) -> RunOut:
+    """Emergency stop: mode stop and the run paused. Needs no token or lease."""
+    session.estop()
+    return run_out(session)

@@ -1,0 +1,76 @@
+"""Read-only views: state snapshot, certainty grid (binary), trajectory, session info."""
+
+from __future__ import annotations
+
+import numpy as np
+from fastapi import APIRouter
+from fastapi.responses import Response
+
+import server
+from core.nav.registry import controller_names
+from server.api.deps import SessionDep, SettingsDep, Viewer
+from server.errors import NotFoundError
+from server.schemas import SessionOut, TrajectoryOut
+from server.ws import PROTOCOL
+
+router = APIRouter(prefix="/api", tags=["state"], dependencies=[Viewer])
+
+
+@router.get("/state")
+async def get_state(session: SessionDep) -> dict[str, object]:
+    """The newest state; its layout is documented in :mod:`server.telemetry`."""
+    return session.state()
+
+
+@router.get(
+    "/grid",
+    response_class=Response,
+    responses={200: {"content": {"application/octet-stream": {}}}},
+)
+async def get_grid(session: SessionDep) -> Response:
+    """The navigator's certainty grid, row-major uint8 (row along world y)."""
+    frame = session.grid_frame()
+    if frame is None:
+        raise NotFoundError(f"controller {session.controller!r} keeps no certainty grid")
+    cells = np.ascontiguousarray(frame.cells)
+    return Response(
+        cells.tobytes(),
+        media_type="application/octet-stream",
+        headers={
+            "X-Grid-Shape": f"{cells.shape[0]},{cells.shape[1]}",
+            "X-Grid-Dtype": "uint8",
+            "X-Grid-Cell-M": f"{frame.cell_m}",
+            "X-Grid-Origin-M": f"{frame.origin_xy_m[0]},{frame.origin_xy_m[1]}",
+            "X-Grid-Limit": f"{frame.limit}",
+        },
+    )
+
+
+@router.get("/trajectory")
+async def get_trajectory(session: SessionDep) -> TrajectoryOut:
+    pts = list(session.trajectory)
+    return TrajectoryOut(
+        time_s=[p[0] for p in pts],
+        x_m=[p[1] for p in pts],
+        y_m=[p[2] for p in pts],
+        heading_rad=[p[3] for p in pts],
+    )
+
+
+@router.get("/session")
+async def get_session_info(session: SessionDep, settings: SettingsDep) -> SessionOut:
+    k = session.speed_factor
+    return SessionOut(
+        backend=settings.backend,
+        connected=True,
+        versions={"nfnav": server.__version__, "protocol": PROTOCOL},
+        protocol=PROTOCOL,
+        robot=session.robot.name,
+        controller=session.controller,
+        controllers=controller_names(),
+        map=session.map.name,
+        speed="max" if k is None else f"{k:g}",
+        control_period_s=settings.control_period_s,
+        ws_rate_hz=settings.ws_rate_hz,
+        token_required_for_control=True,
+    )

@@ -1,0 +1,91 @@
+"""The FastAPI app factory: routes, websocket, error translation, the session's lifetime.
+
+``create_app(settings)`` builds one robot session (simulator backend, navigator from
+``core.nav.registry``, control loop) and starts its run-loop task with the app's lifespan.
+Errors of :mod:`server.errors` become ``{"type": "error", "detail": ...}`` with their
+status code. The built web client (``web/dist``), when present, is served at ``/``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+import server
+from core.bench.runner import default_maps_dir
+from core.maps import Map, MapFormatError, load_map
+from core.robots import load_robot, robot_names
+from server.api.routes import lease, maps, mode, params, run, state, world
+from server.errors import ControlDenied, SessionError
+from server.maps_store import MapStore
+from server.session import RobotSession
+from server.settings import Settings, SettingsError
+from server.ws import router as ws_router
+
+__all__ = ["create_app", "default_web_dir", "resolve_map_spec"]
+
+
+def default_web_dir() -> Path:
+    return Path(__file__).resolve().parents[1] / "web" / "dist"
+
+
+def resolve_map_spec(spec: str) -> Map:
+    """A map file path, or the name of a built-in world."""
+    path = Path(spec)
+    if not path.exists():
+        builtin = default_maps_dir() / f"{spec}.json"
+        if not builtin.exists():
+            names = ", ".join(sorted(p.stem for p in default_maps_dir().glob("*.json")))
+            raise SettingsError(f"map {spec!r}: no such file and not a built-in map ({names})")
+        path = builtin
+    try:
+        return load_map(path)
+    except MapFormatError as exc:
+        raise SettingsError(f"map {spec!r}: {exc}") from exc
+
+
+def create_app(settings: Settings) -> FastAPI:
+    world_map = resolve_map_spec(settings.map_spec)
+    robot_name = settings.robot or world_map.robot
+    if robot_name not in robot_names():
+        raise SettingsError(f"robot {robot_name!r}: choose one of {', '.join(robot_names())}")
+    session = RobotSession(settings, world_map, load_robot(robot_name))
+
+    @asynccontextmanager
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+        session.ensure_task()
+        try:
+            yield
+        finally:
+            await session.close()
+
+    app = FastAPI(
+        title="nfnav console",
+        version=server.__version__,
+        description="Operator console of the nfnav navigator: run control, live map, telemetry.",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    app.state.session = session
+    app.state.store = MapStore(default_maps_dir(), settings.maps_dir)
+
+    @app.exception_handler(SessionError)
+    async def _session_error(_r: Request, exc: SessionError) -> JSONResponse:
+        return JSONResponse({"type": "error", "detail": str(exc)}, status_code=exc.status_code)
+
+    @app.exception_handler(ControlDenied)
+    async def _denied(_r: Request, exc: ControlDenied) -> JSONResponse:
+        return JSONResponse({"type": "error", "detail": str(exc)}, status_code=exc.status_code)
+
+    for module in (run, mode, world, maps, params, state, lease):
+        app.include_router(module.router)
+    app.include_router(ws_router)
+    web_dir = settings.web_dir or default_web_dir()
+    if (web_dir / "index.html").is_file():
+        app.mount("/", StaticFiles(directory=web_dir, html=True), name="web")
+    return app

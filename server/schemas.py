@@ -1,0 +1,219 @@
+"""Request and response bodies of the REST API (pydantic), each with a literal ``type``.
+
+Units are in the field names (SI; degrees only where named ``*_deg``). The TypeScript types
+of the web client are generated from these models' JSON schema (``server.tsgen``).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = [
+    "AccessPointIn",
+    "ControllerIn",
+    "ControllerOut",
+    "ErrorOut",
+    "GoalIn",
+    "LeaseIn",
+    "LeaseOut",
+    "MapList",
+    "MapSummary",
+    "ModeIn",
+    "ModeOut",
+    "MoveIn",
+    "ObstacleIn",
+    "ObstacleOut",
+    "Ok",
+    "ParamsIn",
+    "ParamsOut",
+    "RunOut",
+    "SessionOut",
+    "SpeedIn",
+    "StartIn",
+    "TeleopIn",
+    "TeleopOut",
+    "TrajectoryOut",
+]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ErrorOut(_Model):
+    type: Literal["error"] = "error"
+    detail: str = Field(examples=["mode is 'stop': switch to teleop first (PUT /api/mode)"])
+
+
+class Ok(_Model):
+    type: Literal["ok"] = "ok"
+    message: str = ""
+
+
+class RunOut(_Model):
+    type: Literal["run"] = "run"
+    run_state: Literal["idle", "running", "paused", "finished"]
+    mode: str
+    time_s: float
+    speed: str = Field(description="real-time factor, or 'max'", examples=["1", "4", "max"])
+
+
+class SpeedIn(_Model):
+    type: Literal["speed"] = "speed"
+    speed: str = Field(examples=["1", "4", "max"])
+
+
+class ModeIn(_Model):
+    type: Literal["mode"] = "mode"
+    mode: str = Field(
+        description="stop, auto, teleop or lock:BEHAVIOUR", examples=["auto", "teleop"]
+    )
+
+
+class ModeOut(_Model):
+    type: Literal["mode"] = "mode"
+    mode: str
+    modes: list[str]
+    locks_supported: bool
+
+
+class TeleopIn(_Model):
+    type: Literal["teleop"] = "teleop"
+    speed_mps: float = Field(ge=-5.0, le=5.0, examples=[0.4])
+    turn_rate_radps: float = Field(ge=-10.0, le=10.0, examples=[0.0])
+
+
+class TeleopOut(_Model):
+    type: Literal["teleop"] = "teleop"
+    speed_mps: float
+    turn_rate_radps: float
+    deadman_s: float
+
+
+class ControllerIn(_Model):
+    type: Literal["controller"] = "controller"
+    name: str = Field(examples=["bbfh"])
+
+
+class ControllerOut(_Model):
+    type: Literal["controller"] = "controller"
+    name: str
+    available: list[str]
+
+
+class ObstacleIn(_Model):
+    type: Literal["obstacle"] = "obstacle"
+    kind: Literal["polygon", "polyline", "circle"]
+    points: list[tuple[float, float]] = Field(
+        min_length=1, examples=[[[2.0, 2.0], [3.0, 2.0], [3.0, 3.0], [2.0, 3.0]]]
+    )
+    thickness_m: float = Field(default=0.1, gt=0.0)
+    radius_m: float = Field(default=0.0, ge=0.0)
+    id: str = ""
+
+
+class ObstacleOut(_Model):
+    type: Literal["obstacle"] = "obstacle"
+    id: str
+    kind: str
+    points: list[tuple[float, float]]
+    map_version: int
+
+
+class MoveIn(_Model):
+    type: Literal["move"] = "move"
+    dx_m: float
+    dy_m: float
+
+
+class StartIn(_Model):
+    type: Literal["start"] = "start"
+    x_m: float
+    y_m: float
+    heading_rad: float = 0.0
+    name: str = "start"
+
+
+class GoalIn(_Model):
+    type: Literal["goal"] = "goal"
+    x_m: float
+    y_m: float
+    name: str = "goal"
+
+
+class AccessPointIn(_Model):
+    type: Literal["access_point"] = "access_point"
+    name: str
+    x_m: float
+    y_m: float
+    p0_dbm: float = -25.0
+    gamma: float = Field(default=2.0, gt=0.0)
+    sigma_db: float = Field(default=3.0, ge=0.0)
+
+
+class MapSummary(_Model):
+    type: Literal["map_summary"] = "map_summary"
+    name: str
+    builtin: bool
+    obstacles: int
+    description: str = ""
+
+
+class MapList(_Model):
+    type: Literal["map_list"] = "map_list"
+    maps: list[MapSummary]
+    current: str
+
+
+class ParamsOut(_Model):
+    type: Literal["params"] = "params"
+    version: int
+    sim_noise: str
+    nav: dict[str, float | int | str | bool]
+
+
+class ParamsIn(_Model):
+    type: Literal["params"] = "params"
+    version: int = Field(description="the version you read: a stale write is refused")
+    sim_noise: str | None = Field(default=None, examples=["none", "thesis", "mult:0.1"])
+    nav: dict[str, float | int | str | bool] = Field(default_factory=dict)
+
+
+class LeaseIn(_Model):
+    type: Literal["lease"] = "lease"
+    name: str = Field(default="", max_length=64)
+
+
+class LeaseOut(_Model):
+    type: Literal["lease"] = "lease"
+    holder: str | None
+    holder_name: str
+    version: int
+    notice: str
+    you_hold_it: bool
+
+
+class TrajectoryOut(_Model):
+    type: Literal["trajectory"] = "trajectory"
+    time_s: list[float]
+    x_m: list[float]
+    y_m: list[float]
+    heading_rad: list[float]
+
+
+class SessionOut(_Model):
+    type: Literal["session"] = "session"
+    backend: str
+    connected: bool
+    versions: dict[str, str]
+    protocol: str
+    robot: str
+    controller: str
+    controllers: list[str]
+    map: str
+    speed: str
+    control_period_s: float
+    ws_rate_hz: float
+    token_required_for_control: bool

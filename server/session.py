@@ -1,0 +1,413 @@
+"""One robot session per server: the backend, the navigator, the control loop and its task.
+
+State machine (``run_state``): ``idle`` (after start-up or reset) -> ``running`` (the
+asyncio task cycles at the control period, paced at k x real time or unpaced for
+``speed=max``) <-> ``paused`` (single steps on request) -> ``finished`` (goal reached in
+auto mode). ``mode`` chooses the command each cycle: ``stop`` (the default; the navigator
+still steps so its grid keeps up), ``auto`` (the navigator's command), ``teleop`` (the
+latest teleop command, or stop when none came for ``teleop_deadman_s`` of wall time) or
+``lock:<behaviour>`` where the navigator offers ``lock_behaviour``.
+
+Stop and e-stop need no lease: they set mode ``stop`` at once (e-stop also pauses). All
+mutation happens on the event loop's thread, so a cycle never sees half an edit.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+import time
+from collections import deque
+from dataclasses import replace
+
+from core.loop import ControlLoop, Cycle
+from core.maps.model import Goal, Map, StartPose
+from core.nav.base import Navigator
+from core.nav.registry import controller_names, make_navigator
+from core.robots import RobotSpec
+from core.sim import SimConfig, Simulator, parse_noise
+from core.types import Command, Pose2D
+from server.errors import InvalidInputError, NotAllowedError
+from server.grid_codec import GridFrame, quantise
+from server.lease import Lease
+from server.settings import Settings
+from server.telemetry import finite_json, pose_json
+
+__all__ = ["BEHAVIOUR_LOCKS", "RobotSession"]
+
+BEHAVIOUR_LOCKS = (
+    "goal_seeking",
+    "obstacle_avoidance",
+    "wall_following_left",
+    "wall_following_right",
+)
+_BASE_MODES = ("stop", "auto", "teleop")
+_TRAJECTORY_POINTS = 20000
+_MAX_BATCH_WALL_S = 0.02  # at speed=max, yield to the websockets at least this often
+
+
+def with_obstacle_ids(world_map: Map) -> Map:
+    """Give every obstacle an id (``o1``, ``o2`` ...) so edits can name it."""
+    used = {o.id for o in world_map.obstacles if o.id}
+    out, n = [], 0
+    for o in world_map.obstacles:
+        if not o.id:
+            n += 1
+            while f"o{n}" in used:
+                n += 1
+            o = replace(o, id=f"o{n}")
+            used.add(o.id)
+        out.append(o)
+    return world_map.with_obstacles(tuple(out))
+
+
+def _start_goal(world_map: Map) -> tuple[StartPose, Goal | None]:
+    pairs = world_map.scenario_pairs()
+    if pairs:
+        return pairs[0]
+    start = world_map.starts[0] if world_map.starts else None
+    if start is None:
+        b = world_map.bounds
+        start = StartPose("centre", 0.5 * (b.xmin_m + b.xmax_m), 0.5 * (b.ymin_m + b.ymax_m))
+    return start, (world_map.goals[0] if world_map.goals else None)
+
+
+class RobotSession:
+    """See the module docstring."""
+
+    def __init__(self, settings: Settings, world_map: Map, robot: RobotSpec) -> None:
+        self.settings = settings
+        self.robot = robot
+        self.lease = Lease()
+        self.noise_spec = settings.noise
+        self.params_version = 1
+        self.controller = settings.controller
+        self.speed_factor = settings.speed_factor
+        self.map = with_obstacle_ids(world_map)
+        self.map_version = 1
+        self.start, self.goal = _start_goal(self.map)
+        self.sim = self._make_sim(self._start_pose())
+        self.navigator: Navigator = make_navigator(self.controller, robot)
+        self.loop = ControlLoop(
+            self.sim, self.navigator, self._goal_xy(), settings.control_period_s
+        )
+        self.run_state = "idle"
+        self.mode = "stop"
+        self._teleop = Command.stop()
+        self._teleop_wall_s = -math.inf
+        self.seq = 0
+        self.last_cycle: Cycle | None = None
+        self.last_cycle_ms = 0.0
+        self.rate_hz = 0.0
+        self.stamp_unix_s = time.time()
+        self.trajectory: deque[tuple[float, float, float, float]] = deque(maxlen=_TRAJECTORY_POINTS)
+        self._state_cache: tuple[int, dict[str, object]] | None = None
+        self._wake = asyncio.Event()
+        self._published = asyncio.Event()
+        self._task: asyncio.Task[None] | None = None
+
+    # -- construction helpers -------------------------------------------------------------
+    def _make_sim(self, pose: Pose2D) -> Simulator:
+        cfg = SimConfig(noise=parse_noise(self.noise_spec), seed=self.settings.seed)
+        return Simulator(self.map, self.robot, pose, cfg)
+
+    def _start_pose(self) -> Pose2D:
+        return Pose2D(self.start.x_m, self.start.y_m, self.start.heading_rad)
+
+    def _goal_xy(self) -> tuple[float, float] | None:
+        return None if self.goal is None else (self.goal.x_m, self.goal.y_m)
+
+    def _rewire(self) -> None:
+        self.loop = ControlLoop(
+            self.sim, self.navigator, self._goal_xy(), self.settings.control_period_s
+        )
+
+    def touch(self) -> None:
+        """Something visible changed without a cycle: publish a new state."""
+        self.seq += 1
+        self.stamp_unix_s = time.time()
+        self._wake.set()
+        # Wake every websocket sender waiting for a newer state, then arm a fresh event.
+        self._published.set()
+        self._published = asyncio.Event()
+
+    async def wait_newer(self, seq: int, timeout_s: float) -> None:
+        """Return when the published state is newer than ``seq`` (or after the timeout)."""
+        if self.seq != seq:
+            return
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(self._published.wait(), timeout=timeout_s)
+
+    # -- run control ----------------------------------------------------------------------
+    def start_run(self) -> None:
+        if self.goal is None and self.mode == "stop":
+            raise NotAllowedError("the map has no goal: set one with PUT /api/world/goal")
+        if self.mode == "stop":
+            self.mode = "auto"  # "start" means: let the navigator drive
+        self.run_state = "running"
+        self.touch()
+
+    def pause(self) -> None:
+        if self.run_state == "running":
+            self.run_state = "paused"
+        self.touch()
+
+    def step_once(self) -> None:
+        if self.run_state == "running":
+            raise NotAllowedError("the run is going: pause it before single-stepping")
+        self._cycle()
+        if self.run_state == "idle":
+            self.run_state = "paused"
+
+    def reset(self) -> None:
+        self.run_state = "idle"
+        self.mode = "stop"
+        self.sim.reset(self._start_pose())
+        self.navigator.reset(self.map)
+        self.trajectory.clear()
+        self.last_cycle = None
+        self.touch()
+
+    def stop(self) -> None:
+        """Stop now: from any client, no lease needed. The next cycle sends stop."""
+        self.mode = "stop"
+        self._teleop = Command.stop()
+        self.sim.step(Command.stop(), 0.0)
+        self.touch()
+
+    def estop(self) -> None:
+        self.stop()
+        if self.run_state == "running":
+            self.run_state = "paused"
+        self.touch()
+
+    def set_speed(self, factor: float | None) -> None:
+        self.speed_factor = factor
+        self.touch()
+
+    def set_controller(self, name: str) -> None:
+        if name not in controller_names():
+            raise InvalidInputError(
+                f"controller {name!r}: choose one of {', '.join(controller_names())}"
+            )
+        self.navigator = make_navigator(name, self.robot)
+        self.navigator.reset(self.map)
+        self.controller = name
+        self._rewire()
+        self.touch()
+
+    def set_mode(self, mode: str) -> None:
+        if mode.startswith("lock:"):
+            behaviour = mode.removeprefix("lock:")
+            if behaviour not in BEHAVIOUR_LOCKS:
+                raise InvalidInputError(
+                    f"mode {mode!r}: lock one of {', '.join(BEHAVIOUR_LOCKS)} (lock:NAME)"
+                )
+            lock = getattr(self.navigator, "lock_behaviour", None)
+            if not callable(lock):
+                raise NotAllowedError(
+                    f"controller {self.controller!r} cannot lock a behaviour: "
+                    "choose mode stop, auto or teleop"
+                )
+            lock(behaviour)
+        elif mode not in _BASE_MODES:
+            raise InvalidInputError(
+                f"mode {mode!r}: choose stop, auto, teleop or lock:BEHAVIOUR "
+                f"({', '.join(BEHAVIOUR_LOCKS)})"
+            )
+        else:
+            lock = getattr(self.navigator, "lock_behaviour", None)
+            if callable(lock):
+                lock(None)
+        self.mode = mode
+        if mode == "teleop":
+            self._teleop, self._teleop_wall_s = Command.stop(), -math.inf
+        self.touch()
+
+    def teleop(self, speed_mps: float, turn_rate_radps: float) -> Command:
+        if self.mode != "teleop":
+            raise NotAllowedError(f"mode is {self.mode!r}: switch to teleop first (PUT /api/mode)")
+        r = self.robot
+        v = max(-r.max_speed_mps, min(r.max_speed_mps, speed_mps))
+        w = max(-r.max_turn_rate_radps, min(r.max_turn_rate_radps, turn_rate_radps))
+        self._teleop = Command(v, w, None)
+        self._teleop_wall_s = time.monotonic()
+        if self.run_state in ("idle", "finished"):
+            self.run_state = "running"  # driving by hand needs the clock to move
+        self.touch()
+        return self._teleop
+
+    # -- the live map -----------------------------------------------------------------------
+    def set_map(self, world_map: Map, *, new_goal: bool = False) -> None:
+        """Replace the live map; the simulator and the loop see it from the next cycle."""
+        self.map = with_obstacle_ids(world_map)
+        self.map_version += 1
+        self.sim.set_map(self.map)
+        if new_goal:
+            self.goal = self.map.goals[0] if self.map.goals else None
+            self.loop.goal_xy_m = self._goal_xy()
+            # A reached goal latches in the navigator: a new goal starts a new leg.
+            self.navigator.reset(self.map)
+            if self.run_state == "finished":
+                self.run_state = "paused"
+        self.touch()
+
+    def load_map(self, world_map: Map) -> None:
+        """Switch to another map: a fresh run at its first start."""
+        self.map = with_obstacle_ids(world_map)
+        self.map_version += 1
+        self.start, self.goal = _start_goal(self.map)
+        self.sim = self._make_sim(self._start_pose())
+        self.navigator.reset(self.map)
+        self._rewire()
+        self.reset()
+
+    def set_start(self, start: StartPose) -> None:
+        self.start = start
+        self.map = self.map.with_start(start)
+        self.map_version += 1
+        if self.run_state == "idle":
+            self.sim.reset(self._start_pose())
+        self.touch()
+
+    # -- parameters -----------------------------------------------------------------------
+    def set_noise(self, spec: str) -> None:
+        try:
+            parse_noise(spec)
+        except ValueError as exc:
+            raise InvalidInputError(str(exc)) from None
+        self.noise_spec = spec
+        # The simulator's config is frozen: rebuild it where the robot stands.
+        self.sim = self._make_sim(self.sim.pose)
+        self._rewire()
+
+    # -- the loop -------------------------------------------------------------------------
+    def _override(self) -> Command | None:
+        if self.mode == "auto" or self.mode.startswith("lock:"):
+            return None
+        if self.mode == "teleop":
+            fresh = time.monotonic() - self._teleop_wall_s <= self.settings.teleop_deadman_s
+            return self._teleop if fresh else Command.stop()
+        return Command.stop()
+
+    def _cycle(self) -> Cycle:
+        t0 = time.perf_counter()
+        cyc = self.loop.cycle(self._override())
+        self.last_cycle = cyc
+        self.last_cycle_ms = (time.perf_counter() - t0) * 1000.0
+        p = cyc.true_pose
+        self.trajectory.append((self.sim.time_s, p.x_m, p.y_m, p.heading_rad))
+        if cyc.goal_reached and self.mode == "auto" and self.run_state == "running":
+            self.run_state = "finished"
+        self.touch()
+        return cyc
+
+    def ensure_task(self) -> None:
+        if self._task is None or self._task.done():
+            self._task = asyncio.get_running_loop().create_task(self._run(), name="run-loop")
+
+    async def close(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._task
+            self._task = None
+
+    async def _run(self) -> None:
+        period = self.settings.control_period_s
+        next_due = time.monotonic()
+        last = next_due
+        while True:
+            if self.run_state != "running":
+                self._wake.clear()
+                with contextlib.suppress(TimeoutError):
+                    await asyncio.wait_for(self._wake.wait(), timeout=0.05)
+                next_due = time.monotonic()
+                continue
+            k = self.speed_factor
+            if k is None:
+                batch_end = time.monotonic() + _MAX_BATCH_WALL_S
+                while self.run_state == "running" and time.monotonic() < batch_end:
+                    self._cycle()
+                now = time.monotonic()
+                self.rate_hz = 0.0
+                await asyncio.sleep(0.001)
+                continue
+            self._cycle()
+            now = time.monotonic()
+            dt = now - last
+            last = now
+            self.rate_hz = 1.0 / dt if dt > 0 else 0.0
+            next_due += period / k
+            if next_due < now - 1.0:  # fell far behind (debugger, load): do not catch up
+                next_due = now
+            await asyncio.sleep(max(0.0, next_due - now))
+
+    # -- what clients see -------------------------------------------------------------------
+    def grid_frame(self) -> GridFrame | None:
+        grid = getattr(self.navigator, "grid", None)
+        cells = getattr(grid, "cells", None)
+        params = getattr(grid, "params", None)
+        if grid is None or cells is None or params is None:
+            return None
+        origin = grid.origin_xy_m
+        return GridFrame(
+            quantise(cells), (float(origin[0]), float(origin[1])), params.cell_m, params.limit
+        )
+
+    def state(self) -> dict[str, object]:
+        """The newest state (see :mod:`server.telemetry`), cached per ``seq``."""
+        if self._state_cache is not None and self._state_cache[0] == self.seq:
+            return self._state_cache[1]
+        snap = self.sim.snapshot()
+        cyc = self.last_cycle
+        cmd = cyc.command if cyc is not None else Command.stop()
+        extras = cyc.observation.extras if cyc is not None else {}
+        est = getattr(cyc, "estimate", None) if cyc is not None else None
+        yaw_true = snap.pose.heading_rad
+        state: dict[str, object] = {
+            "type": "state",
+            "seq": self.seq,
+            "time_s": snap.time_s,
+            "stamp_unix_s": self.stamp_unix_s,
+            "run_state": self.run_state,
+            "mode": self.mode,
+            "controller": self.controller,
+            "speed": "max" if self.speed_factor is None else self.speed_factor,
+            "pose_true": pose_json(snap.pose),
+            "pose_est": pose_json(getattr(est, "pose", None)),
+            "pose_odom": pose_json(getattr(est, "odometry_pose", None)),
+            "covariance": getattr(est, "covariance", None),
+            "attitude_true": {"roll_rad": 0.0, "pitch_rad": 0.0, "yaw_rad": yaw_true},
+            "attitude_est": extras.get("attitude_rad") if isinstance(extras, dict) else None,
+            "sonar": {
+                "ranges_m": list(snap.sonar_ranges_m),
+                "origins_xy_m": [list(o) for o in snap.sonar_origins],
+                "headings_rad": list(snap.sonar_headings_rad),
+            },
+            "command": {
+                "speed_mps": cmd.speed_mps,
+                "turn_rate_radps": cmd.turn_rate_radps,
+                "steering_rad": cmd.steering_rad,
+            },
+            "speed_mps": snap.speed_mps,
+            "turn_rate_radps": snap.turn_rate_radps,
+            "steering_rad": snap.steering_rad,
+            "explain": self.navigator.explain(),
+            "loop": {
+                "step_time_us": cyc.step_time_us if cyc is not None else None,
+                "cycle_ms": self.last_cycle_ms,
+                "rate_hz": self.rate_hz,
+            },
+            "footprint_xy_m": [list(p) for p in snap.footprint],
+            "collisions": snap.collisions,
+            "goal_reached": bool(cyc.goal_reached) if cyc is not None else False,
+            "goal_xy_m": None if self.goal is None else [self.goal.x_m, self.goal.y_m],
+            "map_version": self.map_version,
+            "lease": self.lease.as_json(),
+        }
+        clean = finite_json(state)
+        assert isinstance(clean, dict)
+        self._state_cache = (self.seq, clean)
+        return clean

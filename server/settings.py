@@ -1,0 +1,142 @@
+"""Typed server settings, read once from command-line flags and ``NFNAV_*`` environment.
+
+Precedence: a flag given on the command line wins over the environment, which wins over
+the defaults. :func:`load_settings` is called once by ``nfnav serve`` (or a test) and the
+frozen result is injected everywhere; nothing reads the environment later.
+
+Safety rules enforced here (a :class:`SettingsError` says what to change):
+- binding to a non-loopback address needs an explicit token (``--token`` or
+  ``NFNAV_TOKEN``): a generated token printed on a shared machine's console is not enough;
+- ``speed`` is ``1`` (real time), a positive factor ``k`` or ``max`` (as fast as possible).
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import math
+import secrets
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["Settings", "SettingsError", "is_loopback", "load_settings", "parse_speed"]
+
+_LOOPBACK_NAMES = frozenset({"localhost", "testclient", "testserver"})
+
+
+class SettingsError(ValueError):
+    """Unusable settings; the message says what to change."""
+
+
+def is_loopback(host: str | None) -> bool:
+    """True for loopback addresses (and the in-process test client's pseudo host)."""
+    if host is None:
+        return False
+    if host in _LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def parse_speed(text: str) -> float | None:
+    """``"1"`` or ``"k"`` -> the real-time factor; ``"max"`` -> ``None`` (no pacing)."""
+    if text.strip().lower() == "max":
+        return None
+    try:
+        k = float(text)
+    except ValueError:
+        raise SettingsError(
+            f"speed {text!r}: give 1 (real time), a factor such as 4, or max"
+        ) from None
+    if not (k > 0.0 and math.isfinite(k)):
+        raise SettingsError(f"speed {text!r}: the factor must be a positive number")
+    return k
+
+
+@dataclass(frozen=True, slots=True)
+class Settings:
+    """Everything the server needs to start. ``token`` is never empty after loading."""
+
+    host: str = "127.0.0.1"
+    port: int = 8000
+    map_spec: str = "cluttered"
+    backend: str = "sim"
+    token: str = ""
+    token_generated: bool = False
+    speed_factor: float | None = 1.0
+    control_period_s: float = 0.1
+    ws_rate_hz: float = 20.0
+    teleop_deadman_s: float = 0.5
+    controller: str = "bbfh"
+    robot: str = ""
+    seed: int = 0
+    noise: str = "none"
+    maps_dir: Path | None = None
+    web_dir: Path | None = None
+    extra: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def speed_label(self) -> str:
+        return "max" if self.speed_factor is None else f"{self.speed_factor:g}"
+
+
+def _pick(flags: Mapping[str, object], env: Mapping[str, str], key: str) -> object | None:
+    value = flags.get(key)
+    if value is not None:
+        return value
+    return env.get(f"NFNAV_{key.upper()}")
+
+
+def load_settings(
+    flags: Mapping[str, object] | None = None, env: Mapping[str, str] | None = None
+) -> Settings:
+    """Build and check the settings; ``flags`` are the parsed CLI values (``None`` = unset)."""
+    flags = flags or {}
+    env = env or {}
+    host = str(_pick(flags, env, "host") or "127.0.0.1")
+    try:
+        port = int(str(_pick(flags, env, "port") or 8000))
+    except ValueError:
+        raise SettingsError("port: give a whole number between 0 and 65535") from None
+    if not 0 <= port <= 65535:
+        raise SettingsError(f"port {port}: give a whole number between 0 and 65535")
+    backend = str(_pick(flags, env, "backend") or "sim")
+    if backend != "sim":
+        raise SettingsError(f"backend {backend!r}: only 'sim' is available in this build")
+    token_raw = _pick(flags, env, "token")
+    token = str(token_raw) if token_raw else ""
+    generated = False
+    if not token:
+        if not is_loopback(host):
+            raise SettingsError(
+                f"host {host}: binding to a non-loopback address needs a token; "
+                "give --token T (or NFNAV_TOKEN), or bind to 127.0.0.1"
+            )
+        token, generated = secrets.token_urlsafe(18), True
+    speed = parse_speed(str(_pick(flags, env, "speed") or "1"))
+    maps_dir_raw = _pick(flags, env, "maps_dir")
+    web_dir_raw = _pick(flags, env, "web_dir")
+    try:
+        ws_rate = float(str(_pick(flags, env, "ws_rate_hz") or 20.0))
+    except ValueError:
+        raise SettingsError("ws_rate_hz: give a rate in hertz, e.g. 20") from None
+    if not 0.5 <= ws_rate <= 200.0:
+        raise SettingsError(f"ws_rate_hz {ws_rate}: choose between 0.5 and 200 Hz")
+    return Settings(
+        host=host,
+        port=port,
+        map_spec=str(_pick(flags, env, "map") or "cluttered"),
+        backend=backend,
+        token=token,
+        token_generated=generated,
+        speed_factor=speed,
+        ws_rate_hz=ws_rate,
+        controller=str(_pick(flags, env, "controller") or "bbfh"),
+        robot=str(_pick(flags, env, "robot") or ""),
+        seed=int(str(_pick(flags, env, "seed") or 0)),
+        noise=str(_pick(flags, env, "noise") or "none"),
+        maps_dir=Path(str(maps_dir_raw)) if maps_dir_raw else None,
+        web_dir=Path(str(web_dir_raw)) if web_dir_raw else None,
+    )

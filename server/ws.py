@@ -1,0 +1,139 @@
+"""The websocket ``/ws``: a snapshot on connect, then deltas at the client's rate.
+
+Subprotocol :data:`PROTOCOL` (``nfnav.v1``): a client must offer it; others are refused.
+Query: ``rate_hz`` (default the server's ``ws_rate_hz``, 20 Hz), ``token`` (needed from
+non-loopback addresses).
+
+Server -> client messages (JSON text unless said otherwise):
+
+- ``{"type": "snapshot", "protocol", "state", "world": {"map_version", "map"}}`` once;
+- ``{"type": "delta", "seq", "stamp_unix_s", "changes": {key: value}}``: the top-level
+  state keys (:mod:`server.telemetry`) whose value changed since this client's last message;
+- ``{"type": "world", "map_version", "map"}`` when the live map changed;
+- binary grid frames (:mod:`server.grid_codec`): full on connect and after a recentre,
+  deltas of changed cells otherwise.
+
+Newest-state streaming: each client's sender waits for a state newer than the one it last
+sent, and at most ``rate_hz`` times a second builds its message from the session's current
+state; nothing queues, so a slow client skips states instead of falling behind. Client ->
+server: ``{"type": "ping", "t"}`` is answered with ``{"type": "pong", "t"}``; anything else
+is ignored (control goes through REST, where the token and lease are checked).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import time
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+
+from core.maps import map_to_dict
+from server.grid_codec import GridFrame, encode_delta, encode_full
+from server.session import RobotSession
+from server.settings import Settings, is_loopback
+
+__all__ = ["PROTOCOL", "router"]
+
+PROTOCOL = "nfnav.v1"
+
+router = APIRouter()
+
+
+def _world(session: RobotSession) -> dict[str, object]:
+    return {"type": "world", "map_version": session.map_version, "map": map_to_dict(session.map)}
+
+
+async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float) -> None:
+    period = 1.0 / rate_hz
+    state = session.state()
+    grid = session.grid_frame()
+    await ws.send_text(
+        json.dumps(
+            {
+                "type": "snapshot",
+                "protocol": PROTOCOL,
+                "state": state,
+                "world": _world(session),
+            },
+            allow_nan=False,
+        )
+    )
+    last_grid: GridFrame | None = grid
+    if grid is not None:
+        await ws.send_bytes(encode_full(grid))
+    last_state = state
+    last_map = session.map_version
+    last_sent = time.monotonic()
+    while True:
+        await session.wait_newer(int(str(last_state["seq"])), timeout_s=1.0)
+        wait = last_sent + period - time.monotonic()
+        if wait > 0:
+            await asyncio.sleep(wait)
+        state = session.state()
+        if state["seq"] == last_state["seq"]:
+            continue
+        if session.map_version != last_map:
+            last_map = session.map_version
+            await ws.send_text(json.dumps(_world(session), allow_nan=False))
+        changes = {k: v for k, v in state.items() if last_state.get(k) != v}
+        message = {
+            "type": "delta",
+            "seq": state["seq"],
+            "stamp_unix_s": state["stamp_unix_s"],
+            "changes": changes,
+        }
+        await ws.send_text(json.dumps(message, allow_nan=False))
+        grid = session.grid_frame()
+        if grid is not None:
+            data = encode_delta(last_grid, grid)
+            if data is not None:
+                await ws.send_bytes(data)
+            last_grid = grid
+        last_state = state
+        last_sent = time.monotonic()
+
+
+async def _receiver(ws: WebSocket) -> None:
+    while True:
+        text = await ws.receive_text()
+        with contextlib.suppress(ValueError, TypeError):
+            msg = json.loads(text)
+            if isinstance(msg, dict) and msg.get("type") == "ping":
+                await ws.send_text(json.dumps({"type": "pong", "t": msg.get("t")}))
+
+
+@router.websocket("/ws")
+async def websocket_endpoint(ws: WebSocket) -> None:
+    session: RobotSession = ws.app.state.session
+    settings: Settings = ws.app.state.settings
+    if PROTOCOL not in ws.scope.get("subprotocols", []):
+        await ws.close(code=1002, reason=f"offer the subprotocol {PROTOCOL}")
+        return
+    host = ws.client.host if ws.client else None
+    if not is_loopback(host) and ws.query_params.get("token") != settings.token:
+        await ws.close(code=1008, reason="viewing from another machine needs ?token=T")
+        return
+    try:
+        rate = float(ws.query_params.get("rate_hz", settings.ws_rate_hz))
+    except ValueError:
+        rate = settings.ws_rate_hz
+    rate = min(max(rate, 0.5), 100.0)
+    await ws.accept(subprotocol=PROTOCOL)
+    tasks = [
+        asyncio.create_task(_sender(ws, session, rate)),
+        asyncio.create_task(_receiver(ws)),
+    ]
+    try:
+        done, _pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        for t in done:
+            exc = t.exception()
+            if exc is not None and not isinstance(exc, WebSocketDisconnect | RuntimeError):
+                raise exc
+    finally:
+        for t in tasks:
+            t.cancel()
+        for t in tasks:
+            with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError):
+                await t

@@ -1,0 +1,101 @@
+"""Run control and safety against a real session on the simulator."""
+
+from __future__ import annotations
+
+import time
+
+from fastapi.testclient import TestClient
+
+from tests.server.conftest import AUTH
+
+
+def wait_for(client: TestClient, pred: object, timeout_s: float = 20.0) -> dict[str, object]:
+    assert callable(pred)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        st: dict[str, object] = client.get("/api/state").json()
+        if pred(st):
+            return st
+        time.sleep(0.05)
+    raise AssertionError(f"condition not met in {timeout_s} s; last state {st['run_state']}")
+
+
+def test_defaults_are_idle_and_stop(client: TestClient) -> None:
+    st = client.get("/api/state").json()
+    assert st["run_state"] == "idle" and st["mode"] == "stop"
+    assert st["pose_est"] is None and st["covariance"] is None
+
+
+def test_control_needs_the_token(client: TestClient) -> None:
+    r = client.post("/api/run/start")
+    assert r.status_code == 401 and "token" in r.json()["detail"]
+    r = client.post("/api/run/start", headers={"Authorization": "Bearer wrong"})
+    assert r.status_code == 401
+
+
+def test_start_reaches_the_goal(client: TestClient) -> None:
+    r = client.post("/api/run/start", headers=AUTH)
+    assert r.status_code == 200 and r.json()["mode"] == "auto"
+    st = wait_for(client, lambda s: s["run_state"] == "finished")
+    gx, gy = st["goal_xy_m"]  # type: ignore[misc]
+    pose = st["pose_true"]
+    assert isinstance(pose, dict)
+    assert ((pose["x_m"] - gx) ** 2 + (pose["y_m"] - gy) ** 2) ** 0.5 < 0.5
+    assert st["goal_reached"] is True and st["collisions"] == 0
+    traj = client.get("/api/trajectory").json()
+    assert len(traj["x_m"]) > 100 and traj["time_s"] == sorted(traj["time_s"])
+
+
+def test_pause_and_single_step(client: TestClient) -> None:
+    client.post("/api/run/start", headers=AUTH)
+    client.post("/api/run/pause", headers=AUTH)
+    t0 = client.get("/api/run").json()["time_s"]
+    time.sleep(0.1)
+    assert client.get("/api/run").json()["time_s"] == t0  # paused: time stands still
+    r = client.post("/api/run/step", headers=AUTH)
+    assert abs(r.json()["time_s"] - (t0 + 0.1)) < 1e-9
+    client.post("/api/run/start", headers=AUTH)
+    r = client.post("/api/run/step", headers=AUTH)
+    assert r.status_code == 409 and "pause" in r.json()["detail"]
+
+
+def test_stop_from_any_client_wins(client: TestClient) -> None:
+    client.post("/api/run/start", headers=AUTH)
+    wait_for(client, lambda s: s["speed_mps"] > 0.2)
+    r = client.post("/api/run/stop")  # no token, no lease
+    assert r.status_code == 200 and r.json()["mode"] == "stop"
+    st = wait_for(client, lambda s: abs(s["speed_mps"]) < 1e-3, timeout_s=5.0)
+    assert st["command"] == {"speed_mps": 0.0, "turn_rate_radps": 0.0, "steering_rad": None}
+
+
+def test_estop_pauses_and_reset_returns_to_start(client: TestClient) -> None:
+    start = client.get("/api/state").json()["pose_true"]
+    client.post("/api/run/start", headers=AUTH)
+    wait_for(client, lambda s: s["time_s"] > 2.0)
+    r = client.post("/api/run/estop")
+    assert r.json()["run_state"] == "paused" and r.json()["mode"] == "stop"
+    r = client.post("/api/run/reset", headers=AUTH)
+    assert r.json()["run_state"] == "idle" and r.json()["time_s"] == 0.0
+    assert client.get("/api/state").json()["pose_true"] == start
+    assert client.get("/api/trajectory").json()["x_m"] == []
+
+
+def test_speed_change_is_validated(client: TestClient) -> None:
+    r = client.put("/api/run/speed", json={"speed": "4"}, headers=AUTH)
+    assert r.status_code == 200 and r.json()["speed"] == "4"
+    r = client.put("/api/run/speed", json={"speed": "zero"}, headers=AUTH)
+    assert r.status_code == 422 and "max" in r.json()["detail"]
+
+
+def test_real_time_pacing(tmp_path: object) -> None:
+    from pathlib import Path
+
+    from tests.server.conftest import make_client
+
+    assert isinstance(tmp_path, Path)
+    with make_client(tmp_path, speed="4") as c:
+        c.post("/api/run/start", headers=AUTH)
+        time.sleep(0.5)
+        sim_s = c.post("/api/run/pause", headers=AUTH).json()["time_s"]
+    # 4x real time for 0.5 s of wall time: about 2 s simulated (coarse: shared CPU).
+    assert 1.0 <= sim_s <= 2.4
