@@ -10,7 +10,12 @@ from core.drivers.errors import (
     DriverError,
     EncodeError,
     FramingError,
+    HandshakeError,
+    LinkError,
+    LinkLostError,
+    NotConnectedError,
     ProtocolError,
+    TransportError,
 )
 
 PUBLIC = {
@@ -36,7 +41,8 @@ def test_public_names_are_pinned_and_resolve() -> None:
 def test_exception_tree() -> None:
     assert set(errors.__all__) == {
         "DriverError", "ProtocolError", "ChecksumError", "FramingError", "DecodeError",
-        "EncodeError",
+        "EncodeError", "LinkError", "TransportError", "HandshakeError", "LinkLostError",
+        "NotConnectedError",
     }  # fmt: skip
     assert issubclass(ProtocolError, DriverError)
     for leaf in (ChecksumError, FramingError, DecodeError):
@@ -44,3 +50,6 @@ def test_exception_tree() -> None:
     assert issubclass(EncodeError, DriverError) and issubclass(EncodeError, ValueError)
     assert not issubclass(EncodeError, ProtocolError)
     assert not issubclass(ProtocolError, ValueError)
+    for leaf in (TransportError, HandshakeError, LinkLostError, NotConnectedError):
+        assert issubclass(leaf, LinkError) and issubclass(leaf, DriverError)
+        assert not issubclass(leaf, ProtocolError)
