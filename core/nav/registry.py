@@ -6,10 +6,14 @@ from collections.abc import Callable
 
 from core.nav.base import Navigator
 from core.nav.bbfh import BBFHNavigator
+from core.nav.vff import VFFNavigator
+from core.nav.vfh import VFHNavigator
 from core.robots import RobotSpec
 
 _FACTORIES: dict[str, Callable[[RobotSpec], Navigator]] = {
     "bbfh": BBFHNavigator,
+    "vff": VFFNavigator,
+    "vfh": VFHNavigator,
 }
 
 

@@ -1,0 +1,124 @@
+"""Sonar scans into a certainty grid: the update BBFH performs, shared by the grid baselines.
+
+Per step: anchor the grid on the first pose, recentre it when the robot has moved far
+(:meth:`CertaintyGrid.follow`), decay it if configured, then for every fresh finite
+reading: pass it through a running median of that sonar's last ``median_window`` fresh
+readings (1 = no filter), clear the cells along its beam (when the grid's
+``clear_decrement`` > 0) and increment the cell at the echo when the range lies in
+[sonar minimum range, ``max_update_range_m``] (thesis 3.3.2, eqs 3.11-3.13).
+
+Frames: sonar mounts are in the robot frame (x forward, y left); beams and echoes are
+turned into the world frame with the observation's pose.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from core.nav.grid import CertaintyGrid
+from core.robots import RobotSpec
+from core.types import FloatArray, Observation, Pose2D
+
+__all__ = ["SonarGridUpdater", "SonarRing"]
+
+
+class SonarRing:
+    """The robot's sonar mounts as arrays, and the beams they cast from a pose."""
+
+    def __init__(self, robot: RobotSpec) -> None:
+        self.robot_name = robot.name
+        self.min_range_m = robot.sonar_min_range_m
+        self.max_range_m = robot.sonar_max_range_m
+        self.mount_x_m = np.array([s.x_m for s in robot.sonars], dtype=np.float64)
+        self.mount_y_m = np.array([s.y_m for s in robot.sonars], dtype=np.float64)
+        self.mount_heading_rad = np.array([s.heading_rad for s in robot.sonars], dtype=np.float64)
+
+    @property
+    def count(self) -> int:
+        return int(self.mount_x_m.size)
+
+    def checked_ranges(self, observation: Observation) -> FloatArray:
+        """The observation's ranges as float64; ``ValueError`` if the count is wrong."""
+        ranges = np.asarray(observation.sonar_ranges_m, dtype=np.float64)
+        if ranges.shape != self.mount_x_m.shape:
+            raise ValueError(
+                f"observation has {ranges.size} sonar ranges, robot {self.robot_name} has "
+                f"{self.count} sonars"
+            )
+        return ranges
+
+    def beams(
+        self, pose: Pose2D, idx: npt.NDArray[np.intp]
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """World origins (x, y) and unit directions (cos, sin) of the sonars ``idx``."""
+        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
+        mx, my = self.mount_x_m[idx], self.mount_y_m[idx]
+        ox = pose.x_m + c * mx - s * my
+        oy = pose.y_m + s * mx + c * my
+        beam = pose.heading_rad + self.mount_heading_rad[idx]
+        return ox, oy, np.cos(beam), np.sin(beam)
+
+
+class SonarGridUpdater:
+    """Feeds observations into a :class:`CertaintyGrid` (see the module docstring)."""
+
+    def __init__(
+        self,
+        ring: SonarRing,
+        grid: CertaintyGrid,
+        median_window: int = 1,
+    ) -> None:
+        self.ring = ring
+        self.grid = grid
+        self.median_window = max(1, median_window)
+        self.reset()
+
+    def reset(self) -> None:
+        self._started = False
+        self._last_time_s: float | None = None
+        self.hits = 0
+        n, k = self.ring.count, self.median_window
+        self._history = np.zeros((n, k), dtype=np.float64)
+        self._count = np.zeros(n, dtype=np.intp)
+
+    def update(self, observation: Observation) -> int:
+        """Apply one observation; returns the number of cells incremented."""
+        pose = observation.pose
+        if not self._started:
+            self.grid.reset(pose.x_m, pose.y_m)
+            self._started = True
+        self.grid.follow(pose.x_m, pose.y_m)
+        if self._last_time_s is not None:
+            self.grid.decay(pose.x_m, pose.y_m, observation.time_s - self._last_time_s)
+        self._last_time_s = observation.time_s
+        ranges = self.ring.checked_ranges(observation)
+        fresh = np.asarray(observation.sonar_fresh, dtype=bool)
+        idx = np.flatnonzero(fresh & np.isfinite(ranges))
+        self.hits = 0
+        if idx.size == 0:
+            return 0
+        r = self._median(idx, ranges[idx])
+        ox, oy, cb, sb = self.ring.beams(pose, idx)
+        self.grid.clear_beams(ox, oy, cb, sb, r)
+        hit = (r <= self.grid.params.max_update_range_m) & (r >= self.ring.min_range_m)
+        if hit.any():
+            self.hits = self.grid.add_hits(ox[hit] + r[hit] * cb[hit], oy[hit] + r[hit] * sb[hit])
+        return self.hits
+
+    def _median(self, idx: npt.NDArray[np.intp], fresh_ranges: FloatArray) -> FloatArray:
+        """Running median per sonar; readings pass unfiltered until its window is full."""
+        k = self.median_window
+        if k <= 1:
+            return fresh_ranges
+        slot = self._count[idx] % k
+        self._history[idx, slot] = fresh_ranges
+        self._count[idx] += 1
+        full = self._count[idx] >= k
+        if not full.any():
+            return fresh_ranges
+        out = fresh_ranges.copy()
+        out[full] = np.median(self._history[idx[full]], axis=1)
+        return out
