@@ -8,12 +8,14 @@ from core.nav.base import Navigator
 from core.nav.bbfh import BBFHNavigator
 from core.nav.vff import VFFNavigator
 from core.nav.vfh import VFHNavigator
+from core.nav.vfhplus import VFHPlusNavigator
 from core.robots import RobotSpec
 
 _FACTORIES: dict[str, Callable[[RobotSpec], Navigator]] = {
     "bbfh": BBFHNavigator,
     "vff": VFFNavigator,
     "vfh": VFHNavigator,
+    "vfhplus": VFHPlusNavigator,
 }
 
 
