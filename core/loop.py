@@ -1,26 +1,72 @@
-"""The one control cycle (architecture.md): read, navigate, act, report.
+"""The one control cycle (architecture.md): read, localise, navigate, act, report.
 
 ``ControlLoop`` owns nothing but the wiring: a simulator (the only backend so far), a
-navigator and the goal. Each :meth:`ControlLoop.cycle` reads the newest sonar scan and
-pose, asks the navigator for a command (or takes an override: teleop, stop), sends it for
-one control period and returns what happened as a :class:`Cycle`. Episodes, benchmarks
-and the server all run this same cycle; none of them re-implements it.
+navigator, the goal and, optionally, an :class:`OnboardLocalisation` (simulated sensors feeding
+a localiser). Each :meth:`ControlLoop.cycle` reads the newest sonar scan and pose, asks the
+navigator for a command (or takes an override: teleop, stop), sends it for one control period
+and returns what happened as a :class:`Cycle`. Episodes, benchmarks and the server all run this
+same cycle; none of them re-implements it.
+
+Pose source: without a localisation the navigator sees the simulator's true pose. With one, the
+navigator sees the localiser's estimate (``Observation.pose``) and the true pose is kept apart in
+``Cycle.true_pose``; the simulator then moves in steps of the sensor period
+(``OnboardLocalisation.period_s``, the IMU's 20 ms by default) and the localiser takes every
+sensor reading as it falls due, so the IMU really runs at its own rate inside a 0.1 s cycle.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from pathlib import Path
 
+import numpy as np
+
+from core.loc.localiser import (
+    EncoderSample,
+    Estimate,
+    FusionLocaliser,
+    ImuSample,
+    Localiser,
+    LocaliserParams,
+    LocInput,
+)
+from core.loc.params import load_localiser_params
+from core.maps.model import Map
 from core.nav.base import Navigator
+from core.robots import RobotSpec
 from core.sim import Simulator
+from core.sim.sensors import (
+    EncoderReading,
+    SensorFrame,
+    SensorParams,
+    SensorSuite,
+    motion_of,
+    world_map_sensors,
+)
 from core.types import Command, Observation, Pose2D
+
+__all__ = [
+    "ONBOARD_LOCALISER_PARAMS",
+    "ControlLoop",
+    "Cycle",
+    "OnboardLocalisation",
+    "make_onboard_localisation",
+]
+
+# The localiser settings for the simulated robot (why each differs from the default: the
+# file's comment).
+ONBOARD_LOCALISER_PARAMS = Path(__file__).resolve().parent / "loc" / "localiser_onboard.json"
 
 
 @dataclass(frozen=True, slots=True)
 class Cycle:
-    """One control cycle: what the navigator saw, what was sent, and how long it took."""
+    """One control cycle: what the navigator saw, what was sent, and how long it took.
+
+    ``observation.pose`` is what the navigator drove on; ``true_pose`` is the simulator's pose
+    after the cycle; ``estimate`` the localiser's full estimate (None without a localiser).
+    """
 
     observation: Observation
     command: Command
@@ -28,6 +74,88 @@ class Cycle:
     step_time_us: float
     true_pose: Pose2D
     goal_reached: bool
+    estimate: Estimate | None = None
+
+
+class OnboardLocalisation:
+    """Simulated sensors feeding a localiser: one :meth:`feed` per sensor poll.
+
+    The magnetometer's hard-iron offset is removed with ``hard_iron_ut`` (a calibration made
+    beforehand, e.g. :func:`core.loc.calibration.fit_hard_iron`); wheel speeds are tick
+    differences over the time between two encoder readings.
+    """
+
+    def __init__(
+        self,
+        sensors: SensorSuite,
+        localiser: Localiser,
+        hard_iron_ut: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        period_s: float | None = None,
+    ) -> None:
+        self.sensors = sensors
+        self.localiser = localiser
+        self.hard_iron_ut = hard_iron_ut
+        self.period_s = period_s if period_s is not None else 1.0 / sensors.params.imu.rate_hz
+        if not (self.period_s > 0.0 and math.isfinite(self.period_s)):
+            raise ValueError(f"period_s must be a positive number, got {self.period_s}")
+        self.estimate: Estimate | None = None
+        self._last_encoders: EncoderReading | None = None
+        self._pending_dt_s = 0.0
+
+    def poll(self, sim: Simulator, dt_s: float) -> Estimate | None:
+        """Read the sensors after ``dt_s`` more seconds of simulation and feed the localiser."""
+        return self.feed(self.sensors.poll(motion_of(sim)), dt_s)
+
+    def feed(self, frame: SensorFrame, dt_s: float) -> Estimate | None:
+        # Time without any reading still counts: the next step predicts over all of it.
+        self._pending_dt_s += dt_s
+        if frame.imu is None and frame.encoders is None and frame.rssi is None:
+            return self.estimate
+        imu = None
+        if frame.imu is not None:
+            m, v = frame.imu.mag_ut, self.hard_iron_ut
+            imu = ImuSample(
+                frame.imu.accel_mps2,
+                frame.imu.gyro_radps,
+                (m[0] - v[0], m[1] - v[1], m[2] - v[2]),
+            )
+        encoders = None
+        if frame.encoders is not None:
+            last, now = self._last_encoders, frame.encoders
+            if last is not None and now.time_s > last.time_s:
+                span = now.time_s - last.time_s
+                encoders = EncoderSample(
+                    left_mps=(now.left_ticks - last.left_ticks) * now.tick_m / span,
+                    right_mps=(now.right_ticks - last.right_ticks) * now.tick_m / span,
+                )
+            self._last_encoders = now
+        rssi = frame.rssi.dbm if frame.rssi is not None else ()
+        self.estimate = self.localiser.step(LocInput(self._pending_dt_s, imu, encoders, rssi))
+        self._pending_dt_s = 0.0
+        return self.estimate
+
+
+def make_onboard_localisation(
+    world_map: Map,
+    robot: RobotSpec,
+    start: Pose2D,
+    rng: np.random.Generator,
+    sensor_params: SensorParams | None = None,
+    localiser_params: LocaliserParams | None = None,
+) -> OnboardLocalisation:
+    """The default rig: the thesis phone's sensors and the fusion localiser
+    (:data:`ONBOARD_LOCALISER_PARAMS` unless given) started at the (known) start pose, with the
+    map's access points and the sensors' own hard iron as the calibration."""
+    sp = sensor_params or SensorParams()
+    lp = replace(
+        localiser_params or load_localiser_params(ONBOARD_LOCALISER_PARAMS),
+        initial_pose=start,
+        declination_rad=sp.imu.declination_rad,
+        gravity_mps2=sp.imu.gravity_mps2,
+    )
+    sensors = world_map_sensors(world_map, robot, sp, rng)
+    localiser = FusionLocaliser(lp, world_map.access_points)
+    return OnboardLocalisation(sensors, localiser, hard_iron_ut=sp.imu.hard_iron_ut)
 
 
 class ControlLoop:
@@ -39,6 +167,7 @@ class ControlLoop:
         navigator: Navigator,
         goal_xy_m: tuple[float, float] | None,
         control_period_s: float = 0.1,
+        localisation: OnboardLocalisation | None = None,
     ) -> None:
         if not (control_period_s > 0.0 and math.isfinite(control_period_s)):
             raise ValueError(f"control_period_s must be a positive number, got {control_period_s}")
@@ -46,18 +175,42 @@ class ControlLoop:
         self.navigator = navigator
         self.goal_xy_m = goal_xy_m
         self.control_period_s = control_period_s
+        self.localisation = localisation
+        if localisation is not None:
+            # The first readings (t = 0) seed the attitude and the first estimate.
+            localisation.poll(sim, 0.0)
+
+    @property
+    def estimate(self) -> Estimate | None:
+        return self.localisation.estimate if self.localisation is not None else None
 
     def observe(self) -> Observation:
         scan = self.sim.sense()
+        estimate = self.estimate
         return Observation(
             time_s=self.sim.time_s,
-            pose=self.sim.pose,
+            pose=estimate.pose if estimate is not None else self.sim.pose,
             sonar_ranges_m=scan.ranges_m,
             sonar_fresh=scan.fresh,
             goal_xy_m=self.goal_xy_m,
             speed_mps=self.sim.speed_mps,
             turn_rate_radps=self.sim.turn_rate_radps,
         )
+
+    def act(self, command: Command) -> None:
+        """Send ``command`` for one control period (in sensor-period steps with a localiser)."""
+        loc = self.localisation
+        if loc is None:
+            self.sim.step(command, self.control_period_s)
+            return
+        remaining = self.control_period_s
+        while remaining > 1e-9:
+            dt = min(loc.period_s, remaining)
+            t0 = self.sim.time_s
+            self.sim.step(command, dt)
+            # The simulator moves in whole physics substeps: feed the time that really passed.
+            loc.poll(self.sim, self.sim.time_s - t0)
+            remaining -= dt
 
     def cycle(self, override: Command | None = None, act: bool = True) -> Cycle:
         """Run one cycle; ``override`` replaces the navigator's command (teleop, stop).
@@ -74,5 +227,5 @@ class ControlLoop:
         if reached and override is None:
             command = Command.stop()
         if act:
-            self.sim.step(command, self.control_period_s)
-        return Cycle(obs, command, nav_command, step_us, self.sim.pose, reached)
+            self.act(command)
+        return Cycle(obs, command, nav_command, step_us, self.sim.pose, reached, self.estimate)

@@ -10,7 +10,12 @@ Metrics (JSON keys of ``nfnav run --json``):
 - ``control_power``: the thesis's cumulative "power" with voltage proportional to the
   control action: sum over steps of (u_v^2 + u_s^2) * dt, with u_v = speed / cruise speed
   and u_s = steering / maximum steering (car) or yaw rate / maximum yaw rate (skid); in s;
-- ``step_time_us``: median and 99th percentile of the navigator's step (wall clock).
+- ``step_time_us``: median and 99th percentile of the navigator's step (wall clock);
+- ``pose``: what the navigator drove on, ``"truth"`` (the simulator's pose) or ``"estimate"``
+  (the localiser fed by the simulated encoders, IMU and RSSI: :mod:`core.sim.sensors`);
+- ``pose_rmse_m`` and ``heading_rmse_deg``: RMS over the control cycles of the distance between
+  the pose the navigator saw and the true pose at that moment, and of the wrapped heading
+  difference. Always present: exactly 0 when the navigator drives on the truth.
 """
 
 from __future__ import annotations
@@ -21,14 +26,15 @@ from typing import Literal
 
 import numpy as np
 
-from core.loop import ControlLoop
+from core.loop import ControlLoop, make_onboard_localisation
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
 from core.robots import RobotSpec
 from core.sim import SimConfig, Simulator
-from core.types import Command, FloatArray, Pose2D
+from core.types import Command, FloatArray, Pose2D, wrap_angle
 
-PoseSource = Literal["truth"]
+PoseSource = Literal["truth", "estimate"]
+POSE_SOURCES: tuple[PoseSource, ...] = ("truth", "estimate")
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,6 +82,9 @@ class EpisodeResult:
     goal: str = ""
     noise: str = "none"
     trace: Trace | None = None
+    pose: PoseSource = "truth"
+    pose_rmse_m: float = 0.0
+    heading_rmse_deg: float = 0.0
 
     def to_json(self) -> dict[str, object]:
         return {
@@ -96,6 +105,9 @@ class EpisodeResult:
             "start": self.start,
             "goal": self.goal,
             "noise": self.noise,
+            "pose": self.pose,
+            "pose_rmse_m": round(self.pose_rmse_m, 4),
+            "heading_rmse_deg": round(self.heading_rmse_deg, 4),
         }
 
 
@@ -122,12 +134,28 @@ def run_episode(
     sim_config: SimConfig | None = None,
     config: EpisodeConfig | None = None,
     noise_label: str = "none",
+    pose_source: PoseSource = "truth",
 ) -> EpisodeResult:
+    """Run until the navigator reports the goal or ``max_time_s``; see the module docstring.
+
+    With ``pose_source="estimate"`` the sensors' noise is seeded from the simulator's seed.
+    """
+    if pose_source not in POSE_SOURCES:
+        raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {pose_source!r}")
     cfg = config or EpisodeConfig()
     sim_cfg = sim_config or SimConfig()
-    sim = Simulator(world_map, robot, Pose2D(start.x_m, start.y_m, start.heading_rad), sim_cfg)
+    start_pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
+    sim = Simulator(world_map, robot, start_pose, sim_cfg)
     navigator.reset(world_map)
-    loop = ControlLoop(sim, navigator, (goal.x_m, goal.y_m), cfg.control_period_s)
+    localisation = None
+    if pose_source == "estimate":
+        # A stream of its own so the sensors never disturb the simulator's sonar noise.
+        rng = np.random.default_rng(np.random.SeedSequence([sim_cfg.seed, 0x10C]))
+        localisation = make_onboard_localisation(world_map, robot, start_pose, rng)
+    loop = ControlLoop(sim, navigator, (goal.x_m, goal.y_m), cfg.control_period_s, localisation)
+    sq_pos = 0.0
+    sq_heading = 0.0
+    n_cycles = 0
     trace = Trace() if cfg.record else None
     step_times: list[float] = []
     path = 0.0
@@ -140,10 +168,14 @@ def run_episode(
         # A cycle that finds the goal reached sends nothing: the episode ends there.
         cycle = loop.cycle(act=False)
         step_times.append(cycle.step_time_us)
+        seen, true = cycle.observation.pose, cycle.true_pose
+        sq_pos += (seen.x_m - true.x_m) ** 2 + (seen.y_m - true.y_m) ** 2
+        sq_heading += wrap_angle(seen.heading_rad - true.heading_rad) ** 2
+        n_cycles += 1
         if cycle.goal_reached:
             break
         command = cycle.command
-        sim.step(command, cfg.control_period_s)
+        loop.act(command)
         steps += 1
         steer, steer_norm = steering_measure(command, robot)
         u_v = command.speed_mps / robot.cruise_speed_mps
@@ -193,4 +225,7 @@ def run_episode(
         goal=goal.name,
         noise=noise_label,
         trace=trace,
+        pose=pose_source,
+        pose_rmse_m=math.sqrt(sq_pos / max(n_cycles, 1)),
+        heading_rmse_deg=math.degrees(math.sqrt(sq_heading / max(n_cycles, 1))),
     )
