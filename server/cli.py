@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-from core.bench.episode import EpisodeConfig, EpisodeResult, run_episode
+from core.bench.episode import EpisodeConfig, EpisodeResult, PoseSource, run_episode
 from core.bench.runner import default_maps_dir, make_jobs, profile, run_jobs, summarise
 from core.maps import Goal, Map, StartPose, load_map
 from core.maps.scenarios import load_real_scenarios
@@ -153,7 +153,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     robot = load_robot(robot_name)
     nav = make_navigator(args.controller, robot)
     sim_cfg = SimConfig(noise=parse_noise(args.noise), seed=args.seed)
-    pose = args.pose or ("estimate" if world_map.access_points else "truth")
+    pose: PoseSource = args.pose or ("estimate" if world_map.access_points else "truth")
     if pose == "estimate" and not world_map.access_points:
         print(
             f"nfnav: note: map {world_map.name!r} has no access points: the estimate runs on "
