@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 from core.nav.base import Navigator
 from core.nav.bbfh import BBFHNavigator
+from core.nav.crbc import CRBCNavigator
 from core.nav.vff import VFFNavigator
 from core.nav.vfh import VFHNavigator
 from core.nav.vfhplus import VFHPlusNavigator
@@ -13,6 +14,7 @@ from core.robots import RobotSpec
 
 _FACTORIES: dict[str, Callable[[RobotSpec], Navigator]] = {
     "bbfh": BBFHNavigator,
+    "crbc": CRBCNavigator,
     "vff": VFFNavigator,
     "vfh": VFHNavigator,
     "vfhplus": VFHPlusNavigator,
