@@ -19,6 +19,7 @@ see a third-party exception.
 from __future__ import annotations
 
 import logging
+import socket
 import time
 
 import serial
@@ -76,6 +77,7 @@ class Transport:
             )
         except (serial.SerialException, OSError, ValueError) as exc:
             raise TransportError(f"cannot open {self.url}: {exc}") from exc
+        _disable_nagle(port)
         self._port = port
         _log.debug("opened %s at %d baud", self.url, self._baud)
 
@@ -149,3 +151,17 @@ class Transport:
             port.reset_input_buffer()
         except (serial.SerialException, OSError) as exc:
             raise LinkLostError(f"{self.url}: {exc}") from exc
+
+
+def _disable_nagle(port: serial.SerialBase) -> None:
+    """Send small packets at once on TCP links.
+
+    A command is a few bytes; with Nagle's algorithm on, one written while the previous
+    one is unacknowledged waits for the peer's delayed ACK (tens of milliseconds).
+    """
+    sock = getattr(port, "_socket", None)
+    if isinstance(sock, socket.socket) and sock.family in (socket.AF_INET, socket.AF_INET6):
+        try:
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        except OSError as exc:
+            _log.debug("TCP_NODELAY not set: %s", exc)

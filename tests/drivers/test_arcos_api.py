@@ -50,6 +50,6 @@ def test_exception_tree() -> None:
     assert issubclass(EncodeError, DriverError) and issubclass(EncodeError, ValueError)
     assert not issubclass(EncodeError, ProtocolError)
     assert not issubclass(ProtocolError, ValueError)
-    for leaf in (TransportError, HandshakeError, LinkLostError, NotConnectedError):
-        assert issubclass(leaf, LinkError) and issubclass(leaf, DriverError)
-        assert not issubclass(leaf, ProtocolError)
+    for link_leaf in (TransportError, HandshakeError, LinkLostError, NotConnectedError):
+        assert issubclass(link_leaf, LinkError) and issubclass(link_leaf, DriverError)
+        assert not issubclass(link_leaf, ProtocolError)

@@ -12,7 +12,8 @@ control tick (whichever comes first), feeds the device, and writes whatever it r
   device (:attr:`DeviceServer.url`). The emulator keeps the slave open, so a client may
   close and reopen it.
 
-Test hooks: :meth:`DeviceServer.drop_client` (pull the TCP link) and
+Test hooks: :meth:`DeviceServer.drop_client` (pull the TCP link), :meth:`DeviceServer.inject`
+(raw bytes to the client) and
 :attr:`DeviceServer.cut` (a cut cable: nothing passes either way, the link stays up).
 """
 
@@ -26,7 +27,7 @@ import socket
 import threading
 import time
 import tty
-from typing import Protocol
+from typing import Generic, Protocol, TypeVar
 
 __all__ = ["DeviceServer", "EmulatedDevice"]
 
@@ -42,12 +43,15 @@ class EmulatedDevice(Protocol):
     def disconnect(self) -> None: ...
 
 
-class DeviceServer:
+DeviceT = TypeVar("DeviceT", bound=EmulatedDevice)
+
+
+class DeviceServer(Generic[DeviceT]):
     """Serve ``device`` on TCP ``port`` (``pty=False``) or on a new pseudo-terminal."""
 
     def __init__(
         self,
-        device: EmulatedDevice,
+        device: DeviceT,
         *,
         port: int = 8101,
         pty: bool = False,
@@ -82,7 +86,10 @@ class DeviceServer:
             self.url = f"socket://127.0.0.1:{self.port}"
         self._thread = threading.Thread(target=self._run, name=f"{name}-server", daemon=True)
 
-    def start(self) -> DeviceServer:
+    def start(self) -> DeviceServer[DeviceT]:
+        """Start serving (idempotent, so ``with DeviceServer(...).start()`` works too)."""
+        if self._thread.is_alive():
+            return self
         self._thread.start()
         _log.info("%s serving on %s", self._name, self.url)
         return self
@@ -101,7 +108,7 @@ class DeviceServer:
                 sock.close()
         self._client = self._listener = None
 
-    def __enter__(self) -> DeviceServer:
+    def __enter__(self) -> DeviceServer[DeviceT]:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:
@@ -114,6 +121,11 @@ class DeviceServer:
             if client is not None:
                 client.close()
                 self.device.disconnect()
+
+    def inject(self, data: bytes) -> None:
+        """Send raw ``data`` to the client now (garbage, hand-made frames)."""
+        with self._lock:
+            self._write(data)
 
     def call(self, fn_name: str, *args: object) -> object:
         """Run a device method under the server's lock (for tests poking the device)."""
