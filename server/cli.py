@@ -376,9 +376,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_COORDINATE_FLAGS = ("--start", "--goal")
+
+
+def _join_coordinates(argv: Sequence[str]) -> list[str]:
+    """``--start -3,0,0`` -> ``--start=-3,0,0``: argparse would read -3,0,0 as an option."""
+    out: list[str] = []
+    items = list(argv)
+    i = 0
+    while i < len(items):
+        if items[i] in _COORDINATE_FLAGS and i + 1 < len(items) and items[i + 1][:1] == "-":
+            out.append(f"{items[i]}={items[i + 1]}")
+            i += 2
+            continue
+        out.append(items[i])
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_coordinates(sys.argv[1:] if argv is None else argv))
     try:
         code: int = args.func(args)
     except UsageError as exc:
