@@ -66,7 +66,7 @@ class CertaintyGrid:
         p = self.params
         # Samples along a beam, 0.75 cell apart so that no cell on the axis is skipped by
         # more than a corner.
-        self._clear_samples_m = np.arange(0.5 * p.cell_m, p.max_update_range_m, 0.75 * p.cell_m)
+        self._clear_samples_cells = np.arange(0.5, p.max_update_range_m / p.cell_m, 0.75)
 
     def reset(self, x_m: float, y_m: float) -> None:
         """Clear the grid and put the robot at the centre of the centre cell."""
@@ -102,16 +102,22 @@ class CertaintyGrid:
         """Increment the cells under the given hit points (saturating); returns cells touched."""
         if hits_x_m.size == 0:
             return 0
-        w = self.params.cell_m
-        cols = np.floor((hits_x_m - self.origin_xy_m[0]) / w).astype(np.intp)
-        rows = np.floor((hits_y_m - self.origin_xy_m[1]) / w).astype(np.intp)
+        inv_w = 1.0 / self.params.cell_m
+        cols = np.floor((hits_x_m - self.origin_xy_m[0]) * inv_w).astype(np.intp)
+        rows = np.floor((hits_y_m - self.origin_xy_m[1]) * inv_w).astype(np.intp)
         n = self.params.global_cells
         inside = (rows >= 0) & (rows < n) & (cols >= 0) & (cols < n)
-        rows, cols = rows[inside], cols[inside]
-        # A cell hit by two beams in one sweep counts twice, as sequential updates would.
-        np.add.at(self.cells, (rows, cols), 1.0)
-        self.cells[rows, cols] = np.minimum(self.cells[rows, cols], self.params.limit)
-        return int(rows.size)
+        if not inside.all():
+            rows, cols = rows[inside], cols[inside]
+        flat = rows * n + cols
+        cells = self.cells.reshape(-1)
+        if len(set(flat.tolist())) == flat.size:
+            cells[flat] = np.minimum(cells[flat] + 1.0, self.params.limit)
+        else:
+            # A cell hit by two beams in one sweep counts twice, as sequential updates would.
+            np.add.at(cells, flat, 1.0)
+            cells[flat] = np.minimum(cells[flat], self.params.limit)
+        return int(flat.size)
 
     def clear_beams(
         self,
@@ -128,16 +134,20 @@ class CertaintyGrid:
         p = self.params
         if p.clear_decrement <= 0.0 or origins_x_m.size == 0:
             return
-        reach = np.minimum(ranges_m, p.max_update_range_m) - p.clear_margin_m
-        t = self._clear_samples_m
-        along = t[None, :] <= reach[:, None]
-        xs = origins_x_m[:, None] + t[None, :] * cos_heading[:, None]
-        ys = origins_y_m[:, None] + t[None, :] * sin_heading[:, None]
-        cols = ((xs[along] - self.origin_xy_m[0]) * (1.0 / p.cell_m)).astype(np.intp)
-        rows = ((ys[along] - self.origin_xy_m[1]) * (1.0 / p.cell_m)).astype(np.intp)
+        inv_w = 1.0 / p.cell_m
+        reach_cells = (np.minimum(ranges_m, p.max_update_range_m) - p.clear_margin_m) * inv_w
+        t = self._clear_samples_cells
+        along = t[None, :] <= reach_cells[:, None]
+        ox = (origins_x_m - self.origin_xy_m[0]) * inv_w
+        oy = (origins_y_m - self.origin_xy_m[1]) * inv_w
+        cols = (ox[:, None] + t[None, :] * cos_heading[:, None])[along].astype(np.intp)
+        rows = (oy[:, None] + t[None, :] * sin_heading[:, None])[along].astype(np.intp)
+        # Beams near the grid's edge are clipped onto it: an edge cell lies far outside the
+        # active window (the window recentres first), so lowering it changes no force.
         n = p.global_cells
-        inside = (rows >= 0) & (rows < n) & (cols >= 0) & (cols < n)
-        flat = rows[inside] * n + cols[inside]
+        np.clip(cols, 0, n - 1, out=cols)
+        np.clip(rows, 0, n - 1, out=rows)
+        flat = rows * n + cols
         cells = self.cells.reshape(-1)
         # Repeated indices read the same old value and write the same new one: each
         # cell on any beam is lowered once per sweep.
