@@ -126,10 +126,14 @@ def vfh_primary_histogram(
 
 def smooth_histogram(h: FloatArray, l: int) -> FloatArray:  # noqa: E741 (the paper's l)
     """h'_k = (sum over |i| < l of (l - |i|) h_{k+i}) / (2 l + 1), circular (paper eq. 5)."""
-    out = l * h
-    for i in range(1, l):
-        out = out + (l - i) * (np.roll(h, i) + np.roll(h, -i))
-    result: FloatArray = out / (2 * l + 1)
+    if l == 1:
+        result: FloatArray = h / 3.0
+        return result
+    # The triangular kernel is symmetric, so convolution is the paper's weighted sum;
+    # padding by l - 1 sectors each side makes it circular.
+    kernel = (l - np.abs(np.arange(-(l - 1), l))).astype(np.float64)
+    padded = np.concatenate((h[-(l - 1) :], h, h[: l - 1]))
+    result = np.convolve(padded, kernel, mode="valid") / (2 * l + 1)
     return result
 
 

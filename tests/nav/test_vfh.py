@@ -141,3 +141,16 @@ def test_smaller_window_is_a_parameter() -> None:
     p = load_vfh_params()
     nav = VFHNavigator(load_robot("p3at"), params=type(p)(grid=GridParams(active_cells=25)))
     assert nav.geometry.max_distance_m == pytest.approx(math.hypot(1.2, 1.2))
+
+
+@pytest.mark.parametrize("l", [1, 2, 5, 8])
+def test_smoothing_equals_the_paper_s_weighted_sum(l: int) -> None:  # noqa: E741
+    rng = np.random.default_rng(l)
+    h = rng.random(N) * 100.0
+    expected = np.array(
+        [
+            sum((l - abs(i)) * h[(k + i) % N] for i in range(-(l - 1), l)) / (2 * l + 1)
+            for k in range(N)
+        ]
+    )
+    assert np.allclose(smooth_histogram(h, l), expected)
