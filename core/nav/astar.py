@@ -17,6 +17,10 @@ path found is a shortest one on the grid. :func:`shortest_path` plans between wo
 and returns the polyline and its length in metres; with ``smooth=True`` it pulls the
 polyline taut between mutually visible cells (a shorter path, still clear of the inflated
 obstacles), which is closer to the true shortest path in the plane.
+
+:func:`occupancy_from_certainty` turns a navigator's own certainty grid into an occupancy
+grid, so that a reactive navigator can plan on what its sonars have seen (the thesis's
+suggested A* fallback when trapped, 3.3.1).
 """
 
 from __future__ import annotations
@@ -27,8 +31,10 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from core.maps.model import Map, Obstacle
+from core.nav.grid import CertaintyGrid
 from core.robots import RobotSpec
 from core.types import BoolArray, FloatArray
 
@@ -36,6 +42,7 @@ __all__ = [
     "OccupancyGrid",
     "PlannedPath",
     "astar",
+    "occupancy_from_certainty",
     "rasterise_map",
     "reference_path",
     "shortest_path",
@@ -82,6 +89,14 @@ class OccupancyGrid:
 
     def free(self, cell: Cell) -> bool:
         return self.inside(cell) and not bool(self.occupied[cell])
+
+    def inflated(self, radius_m: float) -> OccupancyGrid:
+        """Every cell whose centre lies within ``radius_m`` of an occupied cell's centre."""
+        if radius_m <= 0.0 or not self.occupied.any():
+            return self
+        # Distance from each free cell centre to the nearest occupied one, in metres.
+        distance_m = ndimage.distance_transform_edt(~self.occupied) * self.cell_m
+        return OccupancyGrid(distance_m <= radius_m, self.origin_xy_m, self.cell_m)
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,6 +185,20 @@ def rasterise_map(world_map: Map, cell_m: float = 0.1, inflate_m: float = 0.0) -
         d = _obstacle_distance(gx.ravel(), gy.ravel(), o).reshape(gx.shape)
         occupied[r0:r1, c0:c1] |= d <= inflate
     return OccupancyGrid(occupied, (b.xmin_m, b.ymin_m), cell_m)
+
+
+def occupancy_from_certainty(
+    grid: CertaintyGrid, certainty_min: float = 1.0, inflate_m: float = 0.0
+) -> OccupancyGrid:
+    """The navigator's own certainty grid as an occupancy grid, for planning on what it saw.
+
+    Cells with certainty of at least ``certainty_min`` are obstacles, then grown by
+    ``inflate_m`` (cell centre to cell centre). Unseen cells count as free: the plan is
+    optimistic about what the sonars have not reached, as a reactive fallback must be.
+    """
+    occupied = grid.cells >= certainty_min
+    base = OccupancyGrid(occupied, grid.origin_xy_m, grid.params.cell_m)
+    return base.inflated(inflate_m)
 
 
 def _octile(a: Cell, b: Cell) -> float:

@@ -7,7 +7,15 @@ import numpy as np
 import pytest
 
 from core.maps.model import Bounds, Map, Obstacle, rectangle
-from core.nav.astar import OccupancyGrid, astar, rasterise_map, reference_path, shortest_path
+from core.nav.astar import (
+    OccupancyGrid,
+    astar,
+    occupancy_from_certainty,
+    rasterise_map,
+    reference_path,
+    shortest_path,
+)
+from core.nav.grid import CertaintyGrid, GridParams
 from core.robots import load_robot
 
 SQRT2 = math.sqrt(2.0)
@@ -134,3 +142,33 @@ def test_start_inside_the_inflation_snaps_to_free_space() -> None:
     robot = load_robot("p3at")
     path = reference_path(m, robot, (0.1, 2.0), (3.0, 2.0))  # 0.1 m from the west wall
     assert path is not None and path.length_m == pytest.approx(2.9, abs=0.05)
+
+
+def test_inflation_by_cells_matches_brute_force() -> None:
+    rng = np.random.default_rng(3)
+    occ = rng.random((15, 12)) < 0.05
+    grid = OccupancyGrid(occ, (0.0, 0.0), 0.1)
+    grown = grid.inflated(0.25)
+    rows, cols = np.nonzero(occ)
+    for r in range(15):
+        for c in range(12):
+            near = np.hypot(rows - r, cols - c).min() * 0.1 <= 0.25
+            assert grown.occupied[r, c] == near
+    assert grid.inflated(0.0) is grid
+
+
+def test_plans_on_the_navigator_s_certainty_grid() -> None:
+    cg = CertaintyGrid(GridParams(global_cells=101, active_cells=33, recentre_cells=30))
+    cg.reset(0.0, 0.0)
+    ys = np.arange(-1.5, 0.51, 0.05)
+    for _ in range(2):  # certainty 2 along a wall 1 m ahead, open above y = 0.5
+        cg.add_hits(np.full(ys.size, 1.0), ys)
+    cg.add_hits(np.array([0.5]), np.array([-0.5]))  # one stray reading, certainty 1
+    occ = occupancy_from_certainty(cg, certainty_min=2.0, inflate_m=0.3)
+    assert not occ.occupied[occ.cell_of(0.5, -0.5)]
+    path = shortest_path(occ, (0.0, 0.0), (2.0, 0.0), smooth=True)
+    assert path is not None
+    assert max(y for _, y in path.points_m) > 0.5 + 0.3 - 0.1  # round the wall's open end
+    # Two legs past the wall's end: its last cell's centre (1.0, 0.5) grown by 0.3 m.
+    lower_bound = 2.0 * math.hypot(1.0, 0.8)
+    assert lower_bound <= path.length_m <= lower_bound + 0.3
