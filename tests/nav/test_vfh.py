@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from core.nav.grid import GridParams
 from core.nav.vfh import (
@@ -154,3 +156,19 @@ def test_smoothing_equals_the_paper_s_weighted_sum(l: int) -> None:  # noqa: E74
         ]
     )
     assert np.allclose(smooth_histogram(h, l), expected)
+
+
+@given(st.lists(st.booleans(), min_size=1, max_size=80))
+@settings(max_examples=200, deadline=None)
+def test_valleys_cover_exactly_the_free_sectors_once(free_list: list[bool]) -> None:
+    free = np.array(free_list, dtype=bool)
+    n = free.size
+    valleys = find_valleys(free)
+    covered = np.zeros(n, dtype=int)
+    for v in valleys:
+        for k in range(v.sectors):
+            covered[(v.start + k) % n] += 1
+        if v.sectors < n:  # maximal: blocked on both sides
+            assert not free[(v.start - 1) % n] and not free[(v.end + 1) % n]
+        assert (v.start + v.sectors - 1) % n == v.end
+    assert np.array_equal(covered, free.astype(int))
