@@ -167,7 +167,7 @@ class CRBCNavigator:
                 "steering_deg": self._steering_deg,
             },
             "heading_error_deg": self._heading_error_deg,
-            "goal_distance_m": self._goal_distance_m,
+            "goal_distance_m": _finite_or_none(self._goal_distance_m),
             "goal_reached": self._goal_reached,
             "escape": {
                 "state": esc.state,
@@ -225,3 +225,8 @@ class CRBCNavigator:
         self._steering_deg = steering
         self._speed_factor = speed
         return steering_command(self.robot, steering, speed, p.skid_turn_gain)
+
+
+def _finite_or_none(value: float) -> float | None:
+    """Strict JSON has no infinity: an unknown distance is null."""
+    return value if math.isfinite(value) else None

@@ -120,7 +120,7 @@ class VFFNavigator:
             },
             "steering_deg": self._steering_deg,
             "speed_factor": self._speed_factor,
-            "goal_distance_m": self._goal_distance_m,
+            "goal_distance_m": _finite_or_none(self._goal_distance_m),
             "goal_reached": self._goal_reached,
             "grid_hits": self.updater.hits,
             "error": self._last_error,
@@ -156,3 +156,8 @@ class VFFNavigator:
         return steering_command(
             self.robot, self._steering_deg, self._speed_factor, p.skid_turn_gain
         )
+
+
+def _finite_or_none(value: float) -> float | None:
+    """Strict JSON has no infinity: an unknown distance is null."""
+    return value if math.isfinite(value) else None

@@ -41,6 +41,7 @@ __all__ = [
     "Valley",
     "choose_direction",
     "find_valleys",
+    "finite_or_none",
     "load_vfh_params",
     "smooth_histogram",
 ]
@@ -256,7 +257,7 @@ class VFHNavigator:
             ),
             "steering_deg": self._steering_deg,
             "speed_factor": self._speed_factor,
-            "goal_distance_m": self._goal_distance_m,
+            "goal_distance_m": finite_or_none(self._goal_distance_m),
             "goal_reached": self._goal_reached,
             "grid_hits": self.updater.hits,
             "error": self._last_error,
@@ -305,3 +306,8 @@ class VFHNavigator:
         return steering_command(
             self.robot, self._steering_deg, speed_factor, self.params.skid_turn_gain
         )
+
+
+def finite_or_none(value: float) -> float | None:
+    """Strict JSON has no infinity: an unknown distance is null."""
+    return value if math.isfinite(value) else None

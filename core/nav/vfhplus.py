@@ -38,7 +38,7 @@ from core.nav.drive_command import steering_command
 from core.nav.grid import CertaintyGrid, GridParams
 from core.nav.param_files import load_param_file
 from core.nav.sonar_grid import SonarGridUpdater, SonarRing
-from core.nav.vfh import TWO_PI, PolarGeometry, Valley, find_valleys
+from core.nav.vfh import TWO_PI, PolarGeometry, Valley, find_valleys, finite_or_none
 from core.robots import RobotSpec
 from core.types import BoolArray, Command, FloatArray, Observation, wrap_angle
 
@@ -257,7 +257,7 @@ class VFHPlusNavigator:
             "target_sector": round(self._target_sector, 3),
             "steering_deg": self._steering_deg,
             "speed_factor": self._speed_factor,
-            "goal_distance_m": self._goal_distance_m,
+            "goal_distance_m": finite_or_none(self._goal_distance_m),
             "goal_reached": self._goal_reached,
             "grid_hits": self.updater.hits,
             "error": self._last_error,

@@ -39,7 +39,7 @@ def test_registered_and_a_navigator(name: str) -> None:
     nav = make_navigator(name, load_robot("p3at"))
     assert isinstance(nav, Navigator)
     assert nav.name == name
-    json.dumps(nav.explain())  # before any step too
+    json.dumps(nav.explain(), allow_nan=False)  # before any step too
 
 
 @pytest.mark.parametrize("robot_name", ["p3at", "car"])
@@ -53,7 +53,7 @@ def test_odd_input_stops_instead_of_raising(name: str, robot_name: str) -> None:
     assert not nav.goal_reached
     moving = nav.step(observe(Pose2D(0.0, 0.0, 0.0)))
     assert moving.speed_mps > 0.0
-    json.dumps(nav.explain())
+    json.dumps(nav.explain(), allow_nan=False)
 
 
 @pytest.mark.parametrize("name", BASELINES)

@@ -54,7 +54,7 @@ def test_wall_close_ahead_makes_the_arbiter_avoid() -> None:
     assert cmd.speed_mps < 0.3
     behaviour = ex["behaviour"]
     assert isinstance(behaviour, dict) and behaviour["turn_deg"] > 0.0  # away, to the left
-    json.dumps(ex)
+    json.dumps(ex, allow_nan=False)
 
 
 def test_clear_scan_seeks_the_goal() -> None:
