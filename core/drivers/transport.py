@@ -85,10 +85,14 @@ class Transport:
         port, self._port = self._port, None
         if port is None:
             return
+        sock = getattr(port, "_socket", None)
         try:
             port.close()
         except (serial.SerialException, OSError) as exc:  # closing a dead link is fine
             _log.debug("closing %s: %s", self.url, exc)
+        if isinstance(sock, socket.socket):
+            # pyserial skips close() when shutdown() fails (a peer that reset the link).
+            sock.close()
 
     @property
     def is_open(self) -> bool:

@@ -257,7 +257,8 @@ def test_p3at_units_are_taken_from_the_subclass() -> None:
             assert client.params.dist_conv_factor == pytest.approx(0.465)
             drive(client, Command(0.5, 0.0), 1.5)
             client.send(Command.stop())
-            time.sleep(1.0)  # 0.3 m/s^2: at rest within 1 s, odometry settled
+            wait_for(lambda: srv.device.motion.speed_mps == 0.0, 2.5)
+            time.sleep(0.25)  # at rest, and a SIP or two since
             assert client.read().odometry.x_m == pytest.approx(srv.device.odometry.x_m, abs=0.002)
         finally:
             client.close()
