@@ -57,11 +57,14 @@ class DeviceServer(Generic[DeviceT]):
         pty: bool = False,
         tick_s: float = 0.005,
         name: str = "emulator",
+        lock: threading.Lock | None = None,
     ) -> None:
         self.device = device
         self._tick_s = tick_s
         self._name = name
-        self._lock = threading.Lock()  # device calls from the server thread and hooks
+        # Guards the device against the test hooks, and against another server's device
+        # when two share one simulator (pass the same lock to both).
+        self._lock = lock if lock is not None else threading.Lock()
         self._stop = threading.Event()
         self._client: socket.socket | None = None
         self._listener: socket.socket | None = None

@@ -1,0 +1,143 @@
+"""``nfnav emulate``: serve a simulated device over its real protocol.
+
+    nfnav emulate p3at [--tcp PORT | --pty] --map FILE|NAME [--start NAME|x,y,deg]
+                       [--subclass p3at-sh|p3at] [--sip-period-ms MS] [--watchdog-ms MS]
+                       [--odometry-noise M_PER_M] [--loss P] [--corruption P] [--all-sonar]
+                       [--amrisim] [--hub-tcp PORT | --hub-pty] [--seed N] [--duration S]
+    nfnav emulate hub  [--tcp PORT | --pty] --map FILE|NAME [--start NAME|x,y,deg]
+                       [--imu-rate HZ] [--rssi-rate HZ] [--seed N] [--duration S]
+
+TCP listens on 127.0.0.1 only (default port 8101 for the robot, 8102 for the hub; 0 picks
+a free one). ``--pty`` creates a pseudo-terminal and prints its path, to be opened like a
+serial port. With ``--hub-*`` the robot also carries a sensor hub streaming the IMU and
+RSSI of the same simulated body. Each URL is printed on its own line (``p3at: URL``,
+``hub: URL``); the emulator runs until interrupted or for ``--duration`` seconds.
+Exit status: 0 after a clean stop, 1 if serving failed, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from typing import Any
+
+from core.drivers.emulator import DeviceServer, EmulatorConfig, P3ATDevice
+from core.drivers.hub import HubDevice, HubEmulatorConfig
+from core.maps.model import Map, StartPose
+from core.robots import load_robot
+from core.sim import SimConfig, Simulator
+from core.types import Pose2D
+
+__all__ = ["register"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = subparsers.add_parser("emulate", help="serve a simulated P3-AT or sensor hub")
+    kinds = p.add_subparsers(dest="device", required=True, metavar="{p3at,hub}")
+    robot = kinds.add_parser("p3at", help="a P3-AT speaking ARCOS (p3at-protocol.md section 8)")
+    hub = kinds.add_parser("hub", help="a sensor hub streaming the simulator's IMU and RSSI")
+    for q, port in ((robot, 8101), (hub, 8102)):
+        where = q.add_mutually_exclusive_group()
+        where.add_argument("--tcp", type=int, default=None, help=f"loopback TCP port ({port})")
+        where.add_argument("--pty", action="store_true", help="serve on a new pseudo-terminal")
+        q.add_argument("--map", required=True, help="map file or built-in name")
+        q.add_argument("--start", help="start pose: a name of the map or x,y,deg")
+        q.add_argument("--seed", type=int, default=0, help="seed of every random stream")
+        q.add_argument("--duration", type=float, help="stop after this many seconds")
+        q.set_defaults(default_port=port)
+    robot.add_argument("--subclass", default="p3at-sh", help="p3at-sh (mm) or p3at (0.465 mm)")
+    robot.add_argument("--sip-period-ms", type=float, default=100.0)
+    robot.add_argument("--watchdog-ms", type=float, default=2000.0)
+    robot.add_argument("--odometry-noise", type=float, default=0.0, help="m of error per m")
+    robot.add_argument("--loss", type=float, default=0.0, help="probability a packet is lost")
+    robot.add_argument("--corruption", type=float, default=0.0, help="probability of a bad byte")
+    robot.add_argument("--all-sonar", action="store_true", help="all 16 readings in every SIP")
+    robot.add_argument("--amrisim", action="store_true", help="behave like MobileSim/AMRISim")
+    with_hub = robot.add_mutually_exclusive_group()
+    with_hub.add_argument("--hub-tcp", type=int, help="also serve a hub on this TCP port")
+    with_hub.add_argument("--hub-pty", action="store_true", help="also serve a hub on a pty")
+    hub.add_argument("--imu-rate", type=float, default=50.0, help="IMU rate at boot, Hz")
+    hub.add_argument("--rssi-rate", type=float, default=2.0, help="RSSI rate at boot, Hz")
+    p.set_defaults(func=_emulate)
+
+
+class _BadInput(Exception):
+    pass
+
+
+def _probability(value: float, flag: str) -> float:
+    if not 0.0 <= value <= 1.0:
+        raise _BadInput(f"{flag} {value}: a probability between 0 and 1")
+    return value
+
+
+def _emulate(args: argparse.Namespace) -> int:
+    from server.cli import UsageError, resolve_map, resolve_start
+
+    try:
+        world_map = resolve_map(args.map)
+        start = resolve_start(world_map, args.start)
+        servers = _build(args, world_map, start)
+    except (UsageError, _BadInput, ValueError) as exc:
+        print(f"nfnav: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"nfnav: error: cannot serve: {exc}", file=sys.stderr)
+        return 1
+    try:
+        for label, srv in servers:
+            srv.start()
+            print(f"{label}: {srv.url}", flush=True)
+        deadline = None if args.duration is None else time.monotonic() + args.duration
+        while deadline is None or time.monotonic() < deadline:
+            time.sleep(0.05)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for _, srv in servers:
+            srv.close()
+    return 0
+
+
+Servers = list[tuple[str, DeviceServer[Any]]]
+
+
+def _build(args: argparse.Namespace, world_map: Map, start: StartPose) -> Servers:
+    pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
+    port = args.default_port if args.tcp is None else args.tcp
+    if not 0 <= port <= 65535:
+        raise _BadInput(f"--tcp {port}: a TCP port 0..65535")
+    if args.device == "hub":
+        sim = Simulator(world_map, load_robot("p3at"), pose, SimConfig(physics_dt_s=0.01))
+        hub_config = HubEmulatorConfig(
+            imu_rate_hz=args.imu_rate, rssi_rate_hz=args.rssi_rate, seed=args.seed
+        )
+        hub = HubDevice(sim, world_map, hub_config)
+        return [("hub", DeviceServer(hub, port=port, pty=args.pty, name="hub"))]
+    config = EmulatorConfig(
+        subclass=args.subclass,
+        sip_period_s=args.sip_period_ms / 1000.0,
+        watchdog_s=args.watchdog_ms / 1000.0,
+        odometry_noise_per_m=args.odometry_noise,
+        all_sonar_each_sip=args.all_sonar,
+        amrisim_quirks=args.amrisim,
+        seed=args.seed,
+    )
+    robot = P3ATDevice(world_map, pose, config)
+    robot.faults.loss_rate = _probability(args.loss, "--loss")
+    robot.faults.corruption_rate = _probability(args.corruption, "--corruption")
+    lock = threading.Lock()
+    servers: Servers = [
+        ("p3at", DeviceServer(robot, port=port, pty=args.pty, name="p3at", lock=lock))
+    ]
+    if args.hub_tcp is not None or args.hub_pty:
+        hub = HubDevice(
+            robot.simulator, world_map, HubEmulatorConfig(seed=args.seed), steps_sim=False
+        )
+        hub_port = 0 if args.hub_tcp is None else args.hub_tcp
+        servers.append(
+            ("hub", DeviceServer(hub, port=hub_port, pty=args.hub_pty, name="hub", lock=lock))
+        )
+    return servers
