@@ -85,3 +85,21 @@ def test_the_navigator_sees_the_estimate_and_the_truth_is_kept_apart() -> None:
 def test_unknown_pose_source_is_refused() -> None:
     with pytest.raises(ValueError, match="pose_source"):
         _episode("autolab16", "gps")
+
+
+def test_position_covariance_stays_symmetric_positive_definite_in_the_loop() -> None:
+    m = load_map(MAPS / "u_trap.json")
+    robot = load_robot(m.robot)
+    start = Pose2D(m.starts[0].x_m, m.starts[0].y_m, m.starts[0].heading_rad)
+    sim = Simulator(m, robot, start, SimConfig(seed=1))
+    nav = make_navigator("bbfh", robot)
+    nav.reset(m)
+    loc = make_onboard_localisation(m, robot, start, np.random.default_rng(1))
+    loop = ControlLoop(sim, nav, (m.goals[0].x_m, m.goals[0].y_m), 0.1, loc)
+    for k in range(100):
+        est = loop.cycle(Command(0.4, 0.3 if k % 40 < 20 else -0.3)).estimate
+        assert est is not None
+        P = np.array(est.position_cov_m2)
+        assert np.allclose(P, P.T, atol=1e-12)
+        assert np.all(np.linalg.eigvalsh(P) > 0.0)
+        assert est.yaw_var_rad2 > 0.0

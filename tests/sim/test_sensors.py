@@ -7,6 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from core.loc.ecompass import ecompass, ned_yaw_to_world_heading
 from core.maps.model import AccessPoint, Obstacle
@@ -168,3 +170,20 @@ def test_parameters_from_plain_data() -> None:
         sensor_params_from_dict({"imu": {"rate": 100.0}})
     with pytest.raises(ValueError, match="rate_hz"):
         RssiParams(rate_hz=0.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.tuples(st.floats(-5, 12), st.floats(-5, 5)),
+    st.tuples(st.floats(-5, 12), st.floats(-5, 5)),
+)
+def test_walls_crossed_does_not_depend_on_the_direction(
+    a: tuple[float, float], b: tuple[float, float]
+) -> None:
+    box = Obstacle("polygon", ((2.0, -1.0), (3.0, -1.0), (3.0, 1.0), (2.0, 1.0)))
+    disc = Obstacle("circle", ((6.0, 0.2),), radius_m=0.5)
+    line = Obstacle("polyline", ((8.0, -1.0), (8.0, 1.0)))
+    obstacles = [box, disc, line]
+    n = walls_crossed(obstacles, a, b)
+    assert n == walls_crossed(obstacles, b, a)
+    assert 0 <= n <= 3
