@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
 from server.cli import main
+
+AUTOLAB = str(Path(__file__).resolve().parents[2] / "maps" / "autolab16.json")
 
 
 def _run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict[str, object]]:
@@ -17,7 +20,7 @@ def _run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, dict[str,
 def test_default_pose_is_the_estimate_on_a_map_with_access_points(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    code, out = _run(capsys, "--map", "maps/autolab16.json")
+    code, out = _run(capsys, "--map", AUTOLAB)
     assert code == 0 and out["success"] is True
     assert out["pose"] == "estimate"
     assert isinstance(out["pose_rmse_m"], float) and 0.0 < out["pose_rmse_m"] < 0.3
@@ -26,7 +29,7 @@ def test_default_pose_is_the_estimate_on_a_map_with_access_points(
 def test_truth_on_request_and_by_default_without_access_points(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    code, out = _run(capsys, "--map", "maps/autolab16.json", "--pose", "truth")
+    code, out = _run(capsys, "--map", AUTOLAB, "--pose", "truth")
     assert code == 0 and out["pose"] == "truth" and out["pose_rmse_m"] == 0.0
     code, out = _run(capsys, "--map", "cluttered", "--max-time", "5")
     assert out["pose"] == "truth" and out["heading_rmse_deg"] == 0.0
