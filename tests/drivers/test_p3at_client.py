@@ -255,7 +255,7 @@ def test_p3at_units_are_taken_from_the_subclass() -> None:
         client = client_for(srv)
         try:
             assert client.params.dist_conv_factor == pytest.approx(0.465)
-            drive(client, Command(0.5, 0.0), 1.5)
+            drive(client, Command(0.3, 0.0), 1.2)
             client.send(Command.stop())
             wait_for(lambda: srv.device.motion.speed_mps == 0.0, 2.5)
             time.sleep(0.25)  # at rest, and a SIP or two since
