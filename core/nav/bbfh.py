@@ -27,6 +27,7 @@ from core.nav.behaviours import (
     wrap_deg,
 )
 from core.nav.escape import EscapeMonitor
+from core.nav.fallback import GridPlanner
 from core.nav.grid import CertaintyGrid
 from core.nav.params import BBFHParams, load_bbfh_params
 from core.nav.sectors import ZERO_FORCES, SectorForceCalculator, SectorForces
@@ -50,6 +51,7 @@ class BBFHNavigator:
         )
         self.behaviours = Behaviours(self.params.behaviour_files)
         self.escape = EscapeMonitor(self.params.escape)
+        self.planner = GridPlanner(self.params.planner)
         n = len(robot.sonars)
         self._mount_x = np.array([s.x_m for s in robot.sonars])
         self._mount_y = np.array([s.y_m for s in robot.sonars])
@@ -63,6 +65,8 @@ class BBFHNavigator:
         self._goal_reached = False
         self._last_time_s: float | None = None
         self.escape.reset()
+        self.planner.reset()
+        self._waypoint: tuple[float, float] | None = None
         self._forces: SectorForces = ZERO_FORCES
         self._mode = GOAL_SEEKING
         self._arbiter_raw = float(GOAL_SEEKING)
@@ -121,6 +125,12 @@ class BBFHNavigator:
                 "steps_left": esc.steps_left,
                 "wall_side": esc.wall_side,
                 "triggers": dict(self.escape.trigger_counts),
+            },
+            "planner": {
+                "active": self.planner.active,
+                "waypoint": list(self._waypoint) if self._waypoint else None,
+                "plans": self.planner.plans,
+                "failures": self.planner.failures,
             },
             "grid_hits": self._hits,
         }
@@ -200,14 +210,20 @@ class BBFHNavigator:
         if self._goal_reached:
             self._speed_factor = 0.0
             return Command.stop()
-        bearing = math.atan2(gy - pose.y_m, gx - pose.x_m)
+        self.escape.update(
+            obs.time_s,
+            pose.x_m,
+            pose.y_m,
+            dist,
+            forces,
+            abs(self._command.speed_mps) > 1e-3,
+            planning=self.planner.active,
+        )
+        tx, ty = self._target(obs.time_s, (pose.x_m, pose.y_m), (gx, gy), dist)
+        bearing = math.atan2(ty - pose.y_m, tx - pose.x_m)
         herr = wrap_deg(math.degrees(pose.heading_rad - bearing))
         self._heading_error_deg = herr
-
-        self.escape.update(
-            obs.time_s, pose.x_m, pose.y_m, dist, forces, abs(self._command.speed_mps) > 1e-3
-        )
-        locked = self.escape.locked_wall_side
+        locked = "" if self.planner.active else self.escape.locked_wall_side
         mode, raw = self.behaviours.arbitrate(forces, herr, self.params.arbiter_decision)
         self._arbiter_raw = raw
         if locked and mode != OBSTACLE_AVOIDANCE:
@@ -236,6 +252,29 @@ class BBFHNavigator:
         self._turn_deg = wrap_deg(turn)
         steering = self.behaviours.steer(self._turn_deg, self.params.max_steering_deg)
         return self._finish(steering, speed, reverse_drive)
+
+    def _target(
+        self,
+        time_s: float,
+        xy_m: tuple[float, float],
+        goal: tuple[float, float],
+        goal_distance_m: float,
+    ) -> tuple[float, float]:
+        """The goal, or a waypoint of a plan on the grid while one is followed.
+
+        A plan starts when the escape monitor begins following a wall out of a trap (a
+        no-progress trigger); while it lasts, the wall-following lock is not used.
+        """
+        if not self.params.planner.enabled:
+            return goal
+        if (
+            self.escape.state == "follow"
+            and not self.planner.active
+            and self.planner.may_start(time_s)
+        ) and self.planner.start(self.grid, time_s, xy_m, goal):
+            self.escape.hand_over(time_s, goal_distance_m)
+        self._waypoint = self.planner.waypoint(self.grid, time_s, xy_m, goal)
+        return self._waypoint if self._waypoint is not None else goal
 
     def _avoidance_side(self, forces: SectorForces, heading_error_deg: float) -> float:
         """Turn side for obstacle avoidance (+1 left, -1 right), kept for the episode.

@@ -64,7 +64,13 @@ class EscapeMonitor:
         goal_distance_m: float,
         forces: SectorForces,
         commanded_motion: bool,
+        planning: bool = False,
     ) -> None:
+        """Advance the state machine by one step.
+
+        ``planning``: a planned detour is being followed, which may lead away from the goal
+        for a while, so lack of progress is not a trap then.
+        """
         p = self.params
         if not p.enabled:
             return
@@ -112,7 +118,10 @@ class EscapeMonitor:
             x0, y0 = self._positions[0]
             if math.hypot(x_m - x0, y_m - y0) < p.stall_distance_m:
                 trigger = "stalled"
-        if not trigger and time_s - self._best_time_s >= p.progress_window_s:
+        if planning:
+            self._best_distance_m = min(self._best_distance_m, goal_distance_m)
+            self._best_time_s = time_s
+        elif not trigger and time_s - self._best_time_s >= p.progress_window_s:
             trigger = "no_progress"
         if trigger:
             self.state = "reverse"
@@ -126,6 +135,10 @@ class EscapeMonitor:
                 if forces.west + forces.north_west >= (forces.east + forces.north_east)
                 else "right"
             )
+
+    def hand_over(self, time_s: float, goal_distance_m: float) -> None:
+        """A planner takes over from wall following: the escape is over."""
+        self._finish(time_s, goal_distance_m)
 
     def _finish(self, time_s: float, goal_distance_m: float) -> None:
         self.state = "idle"

@@ -8,6 +8,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+from core.nav.fallback import PlannerParams
 from core.nav.grid import GridParams
 from core.nav.sectors import SectorParams
 
@@ -53,6 +54,7 @@ class BBFHParams:
     grid: GridParams
     sectors: SectorParams
     escape: EscapeParams
+    planner: PlannerParams
     behaviour_files: dict[str, Path]
     arbiter_decision: ArbiterDecision = "argmax"
     reverse_goal_seeking: bool = False
@@ -86,13 +88,14 @@ def load_bbfh_params(path: str | Path | None = None, **overrides: Any) -> BBFHPa
     top = {
         k: v
         for k, v in data.items()
-        if k not in {"format", "version", "grid", "sectors", "escape", "behaviours"}
+        if k not in {"format", "version", "grid", "sectors", "escape", "planner", "behaviours"}
     }
     top.update(overrides)
     return BBFHParams(
         grid=_build(GridParams, data.get("grid", {}), f"{p}: grid"),
         sectors=_build(SectorParams, data.get("sectors", {}), f"{p}: sectors"),
         escape=_build(EscapeParams, data.get("escape", {}), f"{p}: escape"),
+        planner=_build(PlannerParams, data.get("planner", {}), f"{p}: planner"),
         behaviour_files=behaviour_files,
         **top,
     )
