@@ -11,7 +11,7 @@ Server -> client messages (JSON text unless said otherwise):
   state keys (:mod:`server.telemetry`) whose value changed since this client's last message;
 - ``{"type": "world", "map_version", "map"}`` when the live map changed;
 - binary grid frames (:mod:`server.grid_codec`): full on connect and after a recentre,
-  deltas of changed cells otherwise.
+  deltas of changed cells otherwise; a grid frame precedes the delta of the same state.
 
 Newest-state streaming: each client's sender waits for a state newer than the one it last
 sent, and at most ``rate_hz`` times a second builds its message from the session's current
@@ -71,12 +71,19 @@ async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float) -> None:
         wait = last_sent + period - time.monotonic()
         if wait > 0:
             await asyncio.sleep(wait)
+        # State and grid are taken together (no await between) so they match.
         state = session.state()
         if state["seq"] == last_state["seq"]:
             continue
+        grid = session.grid_frame()
         if session.map_version != last_map:
             last_map = session.map_version
             await ws.send_text(json.dumps(_world(session), allow_nan=False))
+        if grid is not None:
+            data = encode_delta(last_grid, grid)
+            if data is not None:
+                await ws.send_bytes(data)
+            last_grid = grid
         changes = {k: v for k, v in state.items() if last_state.get(k) != v}
         message = {
             "type": "delta",
@@ -85,12 +92,6 @@ async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float) -> None:
             "changes": changes,
         }
         await ws.send_text(json.dumps(message, allow_nan=False))
-        grid = session.grid_frame()
-        if grid is not None:
-            data = encode_delta(last_grid, grid)
-            if data is not None:
-                await ws.send_bytes(data)
-            last_grid = grid
         last_state = state
         last_sent = time.monotonic()
 

@@ -37,9 +37,9 @@ def test_start_reaches_the_goal(client: TestClient) -> None:
     r = client.post("/api/run/start", headers=AUTH)
     assert r.status_code == 200 and r.json()["mode"] == "auto"
     st = wait_for(client, lambda s: s["run_state"] == "finished")
-    gx, gy = st["goal_xy_m"]  # type: ignore[misc]
-    pose = st["pose_true"]
-    assert isinstance(pose, dict)
+    goal, pose = st["goal_xy_m"], st["pose_true"]
+    assert isinstance(goal, list) and isinstance(pose, dict)
+    gx, gy = goal
     assert ((pose["x_m"] - gx) ** 2 + (pose["y_m"] - gy) ** 2) ** 0.5 < 0.5
     assert st["goal_reached"] is True and st["collisions"] == 0
     traj = client.get("/api/trajectory").json()
