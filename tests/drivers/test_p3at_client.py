@@ -295,3 +295,23 @@ def test_no_answer_and_no_port_raise_link_errors() -> None:
         port = srv.port
     with pytest.raises(TransportError, match="cannot open"):
         P3ATClient(P3ATConfig(url=f"socket://127.0.0.1:{port}")).connect()
+
+
+def test_cut_serial_cable_stops_both_ends_and_reconnects_to_the_open_session() -> None:
+    with serve(pty=True) as srv:
+        client = client_for(srv, backoff_initial_s=0.1, backoff_max_s=0.2)
+        try:
+            drive(client, Command(0.3, 0.0), 0.6)
+            srv.cut = True  # nothing passes either way; the robot stays OPEN
+            wait_for(lambda: client.status.stopped, 0.7)
+            assert "no SIP" in client.status.stop_reason
+            wait_for(lambda: srv.device.watchdog_tripped, 2.5)  # the robot's own watchdog
+            wait_for(lambda: srv.device.motion.speed_mps == 0.0, 1.5)
+            srv.cut = False
+            wait_for(lambda: client.status.state is LinkState.CONNECTED, 3.0)
+            # The open session answered SYNC0 with SIPs: the client closed it and resynced.
+            numbers = [c.number for _, c in srv.device.received]
+            assert Arcos.CLOSE in numbers and client.status.stopped
+            assert srv.device.motion.speed_mps == 0.0
+        finally:
+            client.close()
