@@ -13,9 +13,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
-import numpy.typing as npt
-
 from core.maps.model import Map
 from core.nav.behaviours import (
     GOAL_SEEKING,
@@ -26,13 +23,15 @@ from core.nav.behaviours import (
     Behaviours,
     wrap_deg,
 )
+from core.nav.drive_command import steering_command
 from core.nav.escape import EscapeMonitor
 from core.nav.fallback import GridPlanner
 from core.nav.grid import CertaintyGrid
 from core.nav.params import BBFHParams, load_bbfh_params
 from core.nav.sectors import ZERO_FORCES, SectorForceCalculator, SectorForces
+from core.nav.sonar_grid import SonarGridUpdater, SonarRing
 from core.robots import RobotSpec
-from core.types import Command, FloatArray, Observation
+from core.types import Command, Observation
 
 
 class BBFHNavigator:
@@ -52,18 +51,17 @@ class BBFHNavigator:
         self.behaviours = Behaviours(self.params.behaviour_files)
         self.escape = EscapeMonitor(self.params.escape)
         self.planner = GridPlanner(self.params.planner)
+        self.sonar_grid = SonarGridUpdater(
+            SonarRing(robot), self.grid, self.params.range_median_window
+        )
         n = len(robot.sonars)
-        self._mount_x = np.array([s.x_m for s in robot.sonars])
-        self._mount_y = np.array([s.y_m for s in robot.sonars])
-        self._mount_h = np.array([s.heading_rad for s in robot.sonars])
         self._has_rear = bool(robot.rear_sonars) and n > max(robot.rear_sonars, default=-1)
         self.reset()
 
     # -- Navigator interface -------------------------------------------------------------
     def reset(self, world_map: Map | None = None) -> None:
-        self._started = False
         self._goal_reached = False
-        self._last_time_s: float | None = None
+        self.sonar_grid.reset()
         self.escape.reset()
         self.planner.reset()
         self._waypoint: tuple[float, float] | None = None
@@ -76,12 +74,8 @@ class BBFHNavigator:
         self._heading_error_deg = 0.0
         self._goal_distance_m = math.inf
         self._command = Command.stop()
-        self._hits = 0
         self._reverse_drive = False
         self._oa_sign = 0.0
-        k = max(1, self.params.range_median_window)
-        self._range_history = np.zeros((self._mount_x.size, k))
-        self._range_count = np.zeros(self._mount_x.size, dtype=np.intp)
 
     @property
     def goal_reached(self) -> bool:
@@ -132,71 +126,15 @@ class BBFHNavigator:
                 "plans": self.planner.plans,
                 "failures": self.planner.failures,
             },
-            "grid_hits": self._hits,
+            "grid_hits": self.sonar_grid.hits,
         }
 
     # -- internals ------------------------------------------------------------------------
-    def _update_grid(self, obs: Observation) -> None:
-        pose = obs.pose
-        if not self._started:
-            self.grid.reset(pose.x_m, pose.y_m)
-            self._started = True
-        self.grid.follow(pose.x_m, pose.y_m)
-        if self._last_time_s is not None:
-            self.grid.decay(pose.x_m, pose.y_m, obs.time_s - self._last_time_s)
-        ranges = np.asarray(obs.sonar_ranges_m, dtype=np.float64)
-        if ranges.shape != self._mount_x.shape:
-            raise ValueError(
-                f"observation has {ranges.size} sonar ranges, robot {self.robot.name} has "
-                f"{self._mount_x.size} sonars"
-            )
-        idx = np.flatnonzero(np.asarray(obs.sonar_fresh, dtype=bool) & np.isfinite(ranges))
-        self._hits = 0
-        if idx.size == 0:
-            return
-        r = self._filter_ranges(idx, ranges[idx])
-        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
-        mx, my = self._mount_x[idx], self._mount_y[idx]
-        ox = pose.x_m + c * mx - s * my
-        oy = pose.y_m + s * mx + c * my
-        beam = pose.heading_rad + self._mount_h[idx]
-        cb, sb = np.cos(beam), np.sin(beam)
-        self.grid.clear_beams(ox, oy, cb, sb, r)
-        hit = (r <= self.params.grid.max_update_range_m) & (r >= self.robot.sonar_min_range_m)
-        if hit.any():
-            self._hits = self.grid.add_hits(ox[hit] + r[hit] * cb[hit], oy[hit] + r[hit] * sb[hit])
-
-    def _filter_ranges(self, idx: npt.NDArray[np.intp], fresh_ranges: FloatArray) -> FloatArray:
-        """Running median of each sonar's last ``range_median_window`` fresh readings.
-
-        ``idx`` are the sonars that fired; until a sonar has a full window its readings
-        pass through unfiltered.
-        """
-        k = self.params.range_median_window
-        if k <= 1:
-            return fresh_ranges
-        slot = self._range_count[idx] % k
-        self._range_history[idx, slot] = fresh_ranges
-        self._range_count[idx] += 1
-        full = self._range_count[idx] >= k
-        if not full.any():
-            return fresh_ranges
-        h = self._range_history[idx[full]]
-        if k == 3:
-            a, b, c = h[:, 0], h[:, 1], h[:, 2]
-            med = np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
-        else:
-            med = np.median(h, axis=1)
-        out = fresh_ranges.copy()
-        out[full] = med
-        return out
-
     def _step(self, obs: Observation) -> Command:
         pose = obs.pose
         if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)):
             raise ValueError("pose is not finite")
-        self._update_grid(obs)
-        self._last_time_s = obs.time_s
+        self.sonar_grid.update(obs)
         window = self.grid.active_window_view(pose.x_m, pose.y_m)
         forces = self.sectors.forces(window, pose.heading_rad)
         self._forces = forces
@@ -311,11 +249,4 @@ class BBFHNavigator:
 
     def to_command(self, steering_deg: float, speed_factor: float) -> Command:
         """Map the thesis's (steering, speed factor) to a command for this robot's drive."""
-        v = self.robot.cruise_speed_mps * speed_factor
-        gamma = math.radians(steering_deg)
-        if self.robot.drive == "ackermann":
-            omega = v * math.tan(gamma) / self.robot.wheelbase_m
-            return Command(v, omega, gamma)
-        omega = self.params.skid_turn_gain * gamma
-        omega = max(-self.robot.max_turn_rate_radps, min(self.robot.max_turn_rate_radps, omega))
-        return Command(v, omega, None)
+        return steering_command(self.robot, steering_deg, speed_factor, self.params.skid_turn_gain)

@@ -119,6 +119,12 @@ class SonarGridUpdater:
         full = self._count[idx] >= k
         if not full.any():
             return fresh_ranges
+        h = self._history[idx[full]]
+        if k == 3:  # closed form, several times faster than np.median on small rows
+            a, b, c = h[:, 0], h[:, 1], h[:, 2]
+            med = np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
+        else:
+            med = np.median(h, axis=1)
         out = fresh_ranges.copy()
-        out[full] = np.median(self._history[idx[full]], axis=1)
+        out[full] = med
         return out
