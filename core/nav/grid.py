@@ -145,8 +145,11 @@ class CertaintyGrid:
         # Beams near the grid's edge are clipped onto it: an edge cell lies far outside the
         # active window (the window recentres first), so lowering it changes no force.
         n = p.global_cells
-        np.clip(cols, 0, n - 1, out=cols)
-        np.clip(rows, 0, n - 1, out=rows)
+        # ufuncs directly: np.clip's Python wrapper costs more than the work here.
+        np.minimum(cols, n - 1, out=cols)
+        np.maximum(cols, 0, out=cols)
+        np.minimum(rows, n - 1, out=rows)
+        np.maximum(rows, 0, out=rows)
         flat = rows * n + cols
         cells = self.cells.reshape(-1)
         # Repeated indices read the same old value and write the same new one: each

@@ -110,7 +110,7 @@ class SectorForceCalculator:
     def forces(self, window: FloatArray, heading_rad: float) -> SectorForces:
         """Sector forces of an active window (rows along world y) at ``heading_rad``."""
         flat = window.ravel()
-        nz = np.flatnonzero(flat)
+        nz = flat.nonzero()[0]
         if nz.size == 0:
             return ZERO_FORCES
         rel = np.mod(self._bearing[nz] + (math.pi - heading_rad), 2.0 * math.pi)
