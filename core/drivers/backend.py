@@ -23,6 +23,10 @@ the wheels), ``sonar_ranges_m`` and ``sonar_fresh`` aligned index by index with
 :class:`~core.drivers.p3at_types.LinkStatus`: connected / lost / closed, whether the
 robot is stopped and why).
 
+With a sensor hub attached (``hub_url=``), each reading also carries ``hub``: the IMU
+samples that arrived since the previous read and the newest RSSI per access point
+(:class:`~core.drivers.hub.HubReading`, body FRD, SI), for the localiser.
+
 Safety is the client's (:mod:`core.drivers.p3at`): after ``stop()``, ``e_stop()``, a lost
 link or 500 ms without a SIP the robot is stopped and stays so, across reconnections,
 until ``resume()``; ``send`` moves nothing meanwhile.
@@ -35,6 +39,7 @@ from dataclasses import dataclass, replace
 from ..robots import RobotSpec, load_robot
 from ..types import BoolArray, Command, FloatArray, Observation, Pose2D
 from .errors import DriverError
+from .hub import HubClient, HubConfig, HubReading
 from .p3at import P3ATClient
 from .p3at_types import LinkStatus, P3ATConfig, P3ATReading
 
@@ -55,6 +60,7 @@ class RobotReading:
     battery_v: float
     stalled: bool
     sip_count: int
+    hub: HubReading | None = None
 
     def to_observation(
         self, goal_xy_m: tuple[float, float] | None, pose: Pose2D | None = None
@@ -74,6 +80,7 @@ class RobotReading:
                 "stop_reason": self.link.stop_reason,
                 "battery_v": self.battery_v,
                 "stalled": self.stalled,
+                **({"hub": self.hub} if self.hub is not None else {}),
             },
         )
 
@@ -81,8 +88,11 @@ class RobotReading:
 class P3ATRobot:
     """A P3-AT behind the :class:`P3ATClient`; see the module docstring."""
 
-    def __init__(self, client: P3ATClient, spec: RobotSpec | None = None) -> None:
+    def __init__(
+        self, client: P3ATClient, spec: RobotSpec | None = None, hub: HubClient | None = None
+    ) -> None:
         self.client = client
+        self.hub = hub
         self.spec = spec if spec is not None else load_robot("p3at")
         if len(self.spec.sonars) != client.params.sonar_count:
             raise DriverError(
@@ -92,8 +102,16 @@ class P3ATRobot:
         self._last_count = 0
 
     @classmethod
-    def connect(cls, url: str, spec: RobotSpec | None = None, **settings: object) -> P3ATRobot:
-        """Connect to the robot at ``url`` (blocking; raises a ``LinkError`` on failure).
+    def connect(
+        cls,
+        url: str,
+        spec: RobotSpec | None = None,
+        *,
+        hub_url: str | None = None,
+        **settings: object,
+    ) -> P3ATRobot:
+        """Connect to the robot at ``url`` (and its hub at ``hub_url``), blocking; raises a
+        ``LinkError`` on failure.
 
         ``settings`` override fields of :class:`P3ATConfig` (e.g. ``sip_timeout_s=0.5``).
         """
@@ -102,9 +120,18 @@ class P3ATRobot:
             P3ATConfig(url=url, sonar_max_range_m=robot_spec.sonar_max_range_m),
             **settings,  # type: ignore[arg-type]
         )
+        hub = None
+        if hub_url is not None:
+            hub = HubClient(HubConfig(url=hub_url))
+            hub.connect()
         client = P3ATClient(config)
-        client.connect()
-        return cls(client, robot_spec)
+        try:
+            client.connect()
+        except DriverError:
+            if hub is not None:
+                hub.close()
+            raise
+        return cls(client, robot_spec, hub)
 
     def read(self) -> RobotReading:
         raw: P3ATReading = self.client.read()
@@ -120,6 +147,7 @@ class P3ATRobot:
             battery_v=raw.battery_v,
             stalled=raw.left_stalled or raw.right_stalled,
             sip_count=raw.sip_count,
+            hub=self.hub.read() if self.hub is not None else None,
         )
 
     def wait_next(self, timeout_s: float) -> bool:
@@ -144,6 +172,8 @@ class P3ATRobot:
 
     def close(self) -> None:
         self.client.close()
+        if self.hub is not None:
+            self.hub.close()
 
     def __enter__(self) -> P3ATRobot:
         return self

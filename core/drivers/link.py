@@ -97,12 +97,16 @@ class DeviceLink:
             self._log.debug("%s > %s", self._name, data.hex(" "))
         return sent_s
 
-    def close(self) -> None:
-        """Stop the reader and close the port (idempotent; no ``on_lost`` call)."""
+    def close(self, *, wait: bool = True) -> None:
+        """Stop the reader and close the port (idempotent; no ``on_lost`` call).
+
+        ``wait=False`` does not join the reader thread (it ends by itself within one read
+        timeout): for callers that may hold a lock the reader's handler needs.
+        """
         self._closing.set()
         self._transport.close()
         thread, self._thread = self._thread, None
-        if thread is not None and thread is not threading.current_thread():
+        if wait and thread is not None and thread is not threading.current_thread():
             thread.join(timeout=1.0)
 
     def _lost(self, reason: str) -> None:

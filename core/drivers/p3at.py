@@ -282,7 +282,8 @@ class P3ATClient:
                 # The robot may still hear us even if we no longer hear it: stop it at once.
                 with contextlib.suppress(LinkError):
                     link.write(encode_command(Command.E_STOP))
-            link.close()
+            # No join: this may run in a thread holding the lock the reader waits for.
+            link.close(wait=False)
         self._log.warning("P3-AT stopped: %s", reason)
 
     # -- supervision --------------------------------------------------------------------

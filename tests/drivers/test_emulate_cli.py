@@ -9,7 +9,6 @@ import time
 import pytest
 
 from core.drivers.backend import P3ATRobot
-from core.drivers.hub import HubClient, HubConfig
 from core.types import Command
 from server.cli import main
 
@@ -24,23 +23,23 @@ def test_emulated_robot_and_hub_over_tcp() -> None:
         assert proc.stdout is not None
         urls = dict(proc.stdout.readline().strip().split(": ", 1) for _ in range(2))
         assert urls["p3at"].startswith("socket://127.0.0.1:")
-        hub = HubClient(HubConfig(url=urls["hub"]))
-        hub.connect()
-        robot = P3ATRobot.connect(urls["p3at"])
+        robot = P3ATRobot.connect(urls["p3at"], hub_url=urls["hub"])
         try:
-            hub.read()
+            robot.read()
             end = time.monotonic() + 1.0
             while time.monotonic() < end:
                 robot.send(Command(0.1, 0.4))
                 time.sleep(0.05)
-            reading, hub_reading = robot.read(), hub.read()
+            reading = robot.read()
+            hub_reading = reading.hub
+            assert hub_reading is not None
+            assert reading.to_observation(None).extras["hub"] is hub_reading
             assert reading.turn_rate_radps == pytest.approx(0.4, abs=0.02)
             # The hub rides on the same body: FRD gyro z is minus the CCW yaw rate.
             assert hub_reading.imu[-1].sample.gyro_radps[2] == pytest.approx(-0.4, abs=0.15)
             assert set(hub_reading.rssi) == {"ap_sw", "ap_nw", "ap_se", "ap_ne"}
         finally:
             robot.close()
-            hub.close()
             proc.terminate()
             _, err = proc.communicate(timeout=5)
     assert "Traceback" not in err

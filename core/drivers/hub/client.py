@@ -210,7 +210,7 @@ class HubClient:
             link, self._link = self._link, None
             self._next_attempt_s = time.monotonic() + self._backoff_s
         if link is not None:
-            link.close()
+            link.close(wait=False)
         self._log.warning("hub: %s", reason)
 
     def _supervise(self) -> None:
