@@ -409,5 +409,6 @@ class RobotSession:
         }
         clean = finite_json(state)
         assert isinstance(clean, dict)
+        clean["stamp_unix_s"] = self.stamp_unix_s  # the latency clock keeps its precision
         self._state_cache = (self.seq, clean)
         return clean

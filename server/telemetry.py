@@ -28,16 +28,20 @@ from core.types import Pose2D
 __all__ = ["finite_json", "pose_json"]
 
 
-def finite_json(value: object) -> object:
-    """A copy of nested data in which every non-finite float is ``None``."""
+def finite_json(value: object, digits: int = 5) -> object:
+    """A copy of nested data: non-finite floats become ``None``, others are rounded.
+
+    Rounding to ``digits`` decimals (10 um, 10 urad) keeps the wire small and lets
+    unchanged values compare equal, so deltas leave them out.
+    """
     if isinstance(value, float):
-        return value if math.isfinite(value) else None
+        return round(value, digits) if math.isfinite(value) else None
     if isinstance(value, Mapping):
-        return {str(k): finite_json(v) for k, v in value.items()}
+        return {str(k): finite_json(v, digits) for k, v in value.items()}
     if isinstance(value, Sequence) and not isinstance(value, str | bytes):
-        return [finite_json(v) for v in value]
+        return [finite_json(v, digits) for v in value]
     if hasattr(value, "tolist"):
-        return finite_json(value.tolist())
+        return finite_json(value.tolist(), digits)
     return value
 
 

@@ -66,5 +66,7 @@ def _serve(args: argparse.Namespace) -> int:
     print(f"nfnav console: {url}?token={settings.token}", flush=True)
     print(f"control token: {settings.token}" + (" (generated)" if settings.token_generated else ""))
     print(f"map {app.state.session.map.name}, speed {settings.speed_label}", flush=True)
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level="warning")
+    uvicorn.run(
+        app, host=settings.host, port=settings.port, log_level="warning", ws="websockets-sansio"
+    )
     return 0
