@@ -55,7 +55,7 @@ from .arcos import (
 from .errors import HandshakeError, LinkError, NotConnectedError
 from .link import DeviceLink
 from .p3at_types import LinkState, LinkStatus, P3ATConfig, P3ATReading
-from .transport import Transport
+from .transport import BAUD_RATES, Transport
 
 __all__ = ["P3ATClient"]
 
@@ -116,13 +116,24 @@ class P3ATClient:
         self._supervisor.start()
 
     def _establish(self) -> None:
+        cfg = self.config
+        rates = (cfg.baud, *cfg.baud_fallbacks) if cfg.is_serial else (cfg.baud,)
+        for i, baud in enumerate(rates):
+            try:
+                self._establish_at(baud)
+                return
+            except HandshakeError:
+                if i == len(rates) - 1:
+                    raise
+                self._log.info("no handshake at %d baud; trying %d", baud, rates[i + 1])
+
+    def _establish_at(self, baud: int) -> None:
         with self._lock:
             self._state = LinkState.CONNECTING
             self._decoder = PacketDecoder()
             self._handshake = queue.Queue()
-        cfg = self.config
         link = DeviceLink(
-            Transport(cfg.url, baud=cfg.baud),
+            Transport(self.config.url, baud=baud),
             self._on_data,
             self._on_lost,
             name="p3at",
@@ -214,6 +225,16 @@ class P3ATClient:
             self._log.warning(
                 "no CONFIG packet within %.1f s: using defaults", cfg.config_timeout_s
             )
+        config = self._config_packet
+        target = cfg.switch_baud
+        if (
+            target is not None
+            and cfg.is_serial
+            and config is not None
+            and config.can_switch_baud
+            and target > link.transport.baud
+        ):
+            self._switch_baud(link, target)
         link.write(encode_command(Command.SONAR, 1 if cfg.sonar_on else 0))
         if cfg.enable_motors:
             link.write(encode_command(Command.ENABLE, 1))
@@ -233,6 +254,23 @@ class P3ATClient:
             identity.subclass,
             cfg.url,
         )
+
+    def _switch_baud(self, link: DeviceLink, baud: int) -> None:
+        """HOSTBAUD, then listen at the new rate; back to the old one if nothing comes."""
+        old = link.transport.baud
+        link.write(encode_command(Command.HOSTBAUD, BAUD_RATES.index(baud)))
+        time.sleep(0.01)  # let the command leave at the old rate
+        link.transport.set_baud(baud)
+        time.sleep(0.01)
+        count = self._sip_count
+        deadline = time.monotonic() + 0.9
+        while time.monotonic() < deadline:
+            link.write(encode_command(Command.PULSE))
+            if self.wait_sip(count, 0.1):
+                self._log.info("HOST port now at %d baud", baud)
+                return
+        self._log.warning("no SIP at %d baud: staying at %d", baud, old)
+        link.transport.set_baud(old)
 
     # -- incoming -----------------------------------------------------------------------
 

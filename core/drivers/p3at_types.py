@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 from ..types import BoolArray, FloatArray, Pose2D
+from .transport import BAUD_RATES
 
 __all__ = ["LinkState", "LinkStatus", "P3ATConfig", "P3ATReading"]
 
@@ -34,12 +35,18 @@ class P3ATConfig:
     no SIP for this long means the link is lost (the issue's 500 ms). ``pulse_period_s``:
     send PULSE when nothing else went out for this long (the robot's watchdog is 2 s).
     ``backoff_*``: reconnection delays, doubling from the initial to the maximum.
-    ``use_vel2``: drive with VEL2 (wheel speeds) instead of VEL + RVEL. Speeds beyond the
-    ``max_*`` limits are clamped before encoding.
+    ``switch_baud``: on a serial port, ask the robot for this rate with HOSTBAUD after
+    CONFIG (when the CONFIGpac says it can switch) and fall back to ``baud`` if no SIP comes
+    at the new rate within 0.9 s. ``baud_fallbacks``: rates to retry the handshake at on a
+    serial port when nothing answers at ``baud`` (a previous session may have left the
+    robot at a faster rate). ``use_vel2``: drive with VEL2 (wheel speeds) instead of
+    VEL + RVEL. Speeds beyond the ``max_*`` limits are clamped before encoding.
     """
 
     url: str
     baud: int = 9600
+    switch_baud: int | None = None
+    baud_fallbacks: tuple[int, ...] = ()
     sync_timeout_s: float = 0.4
     sync_attempts: int = 8
     config_timeout_s: float = 1.0
@@ -67,6 +74,14 @@ class P3ATConfig:
             raise ValueError("pulse_period_s must stay below the robot's 2 s watchdog")
         if self.sync_attempts < 1:
             raise ValueError("sync_attempts must be >= 1")
+        for rate in (self.baud, *self.baud_fallbacks, self.switch_baud or self.baud):
+            if rate not in BAUD_RATES:
+                raise ValueError(f"baud {rate}: a P3-AT runs at one of {BAUD_RATES}")
+
+    @property
+    def is_serial(self) -> bool:
+        """A device path rather than a URL such as socket:// (where baud means nothing)."""
+        return "://" not in self.url
 
 
 @dataclass(frozen=True, slots=True)

@@ -315,3 +315,27 @@ def test_cut_serial_cable_stops_both_ends_and_reconnects_to_the_open_session() -
             assert srv.device.motion.speed_mps == 0.0
         finally:
             client.close()
+
+
+def test_baud_switch_on_a_serial_port_and_handshake_fallback_rates(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    with serve(pty=True) as srv:
+        client = client_for(srv, switch_baud=38400, use_vel2=True)
+        try:
+            assert srv.device.baud_code == 2  # HOSTBAUD 38400 reached the robot
+            assert client.status.state is LinkState.CONNECTED
+            drive(client, Command(0.2, 0.0), 0.8)  # and SIPs still flow, VEL2 drives
+            assert client.read().speed_mps == pytest.approx(0.2, abs=0.02)
+        finally:
+            client.close()
+        srv.device.faults.deaf = True
+        caplog.set_level("INFO", logger="core.drivers.p3at")
+        config = P3ATConfig(
+            url=srv.url, sync_attempts=1, sync_timeout_s=0.1, baud_fallbacks=(38400,)
+        )
+        with pytest.raises(HandshakeError):
+            P3ATClient(config).connect()
+        assert "no handshake at 9600 baud; trying 38400" in caplog.text
+    with pytest.raises(ValueError, match="a P3-AT runs at one of"):
+        P3ATConfig(url="/dev/ttyS0", switch_baud=12345)
