@@ -26,42 +26,34 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import queue
 import threading
 import time
 
-import numpy as np
-
 from ..types import Command as Motion
-from ..types import Pose2D
 from .arcos import (
     ArcosParams,
     Command,
     ConfigPacket,
     ControllerReset,
     MalformedPacket,
-    OdometryTracker,
     Packet,
     PacketDecoder,
-    SonarBank,
     StandardSIP,
     SyncReply,
     encode_command,
     load_arcos_params,
-    sip_state,
-    vel2_argument,
 )
 from .errors import HandshakeError, LinkError, NotConnectedError
 from .link import DeviceLink
+from .p3at_connect import Inbox, clamp, motion_frames, switch_baud, sync_handshake
+from .p3at_state import SipBook
 from .p3at_types import LinkState, LinkStatus, P3ATConfig, P3ATReading
-from .transport import BAUD_RATES, Transport
+from .transport import Transport
 
 __all__ = ["P3ATClient"]
 
 _log = logging.getLogger(__name__)
-# Bytes still in flight from a session that was just closed are drained for this long.
-_DRAIN_S = 0.2
 
 
 class P3ATClient:
@@ -82,13 +74,7 @@ class P3ATClient:
         self._config_packet: ConfigPacket | None = None
         self._config_event = threading.Event()
         self._sip_event = threading.Condition(self._lock)
-        self._tracker = OdometryTracker(self._params)
-        self._bank = SonarBank(self._params, config.sonar_max_range_m)
-        self._fresh = np.zeros(self._params.sonar_count, dtype=np.bool_)
-        self._times = np.full(self._params.sonar_count, math.nan)
-        self._latest: StandardSIP | None = None
-        self._latest_s = 0.0
-        self._sip_count = 0
+        self._book = SipBook(self._params, config.sonar_max_range_m)
         self._bad_frames = 0
         self._reconnects = 0
         self._last_error = ""
@@ -143,7 +129,8 @@ class P3ATClient:
             link.open()
             with self._lock:
                 self._link = link
-            identity = self._sync(link)
+            assert self._handshake is not None
+            identity = sync_handshake(link, Inbox(self._handshake), self.config, self._log)
             self._start_session(link, identity)
         except LinkError as exc:
             link.close()
@@ -151,54 +138,6 @@ class P3ATClient:
                 self._state = LinkState.LOST
                 self._last_error = str(exc)
             raise
-
-    def _sync(self, link: DeviceLink) -> SyncReply:
-        cfg = self.config
-        silent = 0
-        for attempt in range(cfg.sync_attempts):
-            expect = 0
-            link.write(encode_command(Command.PULSE))  # SYNC0
-            while True:
-                reply = self._next_handshake_packet(cfg.sync_timeout_s)
-                if reply is None:
-                    silent += 1
-                    if silent == 2:
-                        # A session left OPEN at another stage may need a nudge back to WAIT.
-                        link.write(encode_command(Command.CLOSE))
-                    break
-                if isinstance(reply, StandardSIP):
-                    self._log.info("robot already open (SIP during sync): closing it first")
-                    link.write(encode_command(Command.CLOSE))
-                    self._drain(_DRAIN_S)
-                    break
-                if isinstance(reply, SyncReply) and reply.seq == expect:
-                    if expect == 2:
-                        return reply
-                    expect += 1
-                    link.write(encode_command(expect))  # SYNC1 / SYNC2
-                    continue
-                self._log.debug("sync attempt %d: unexpected %r, restarting", attempt, reply)
-                self._drain(_DRAIN_S / 2)
-                break
-        raise HandshakeError(
-            f"no ARCOS handshake on {cfg.url} after {cfg.sync_attempts} attempts "
-            f"({silent} without any answer): is the robot on and the URL right?"
-        )
-
-    def _next_handshake_packet(self, timeout_s: float) -> Packet | None:
-        q = self._handshake
-        assert q is not None
-        try:
-            return q.get(timeout=timeout_s)
-        except queue.Empty:
-            return None
-
-    def _drain(self, duration_s: float) -> None:
-        time.sleep(duration_s)
-        q = self._handshake
-        assert q is not None
-        while not q.empty():
-            q.get_nowait()
 
     def _start_session(self, link: DeviceLink, identity: SyncReply) -> None:
         cfg = self.config
@@ -212,11 +151,7 @@ class P3ATClient:
         with self._lock:
             self._identity = identity
             self._params = params
-            self._tracker = OdometryTracker(params)
-            self._bank = SonarBank(params, cfg.sonar_max_range_m)
-            self._fresh = np.zeros(params.sonar_count, dtype=np.bool_)
-            self._times = np.full(params.sonar_count, math.nan)
-            self._latest = None
+            self._book.restart(params)
             self._config_event.clear()
             self._handshake = None  # from here on packets go to the session handlers
         link.write(encode_command(Command.OPEN))
@@ -234,13 +169,13 @@ class P3ATClient:
             and config.can_switch_baud
             and target > link.transport.baud
         ):
-            self._switch_baud(link, target)
+            switch_baud(link, target, lambda: self.wait_sip(self._book.count, 0.1), self._log)
         link.write(encode_command(Command.SONAR, 1 if cfg.sonar_on else 0))
         if cfg.enable_motors:
             link.write(encode_command(Command.ENABLE, 1))
         deadline = time.monotonic() + cfg.first_sip_timeout_s
         with self._sip_event:
-            while self._latest is None:
+            while self._book.latest is None:
                 left = deadline - time.monotonic()
                 if left <= 0.0:
                     raise HandshakeError(f"{cfg.url}: no SIP within {cfg.first_sip_timeout_s} s")
@@ -254,23 +189,6 @@ class P3ATClient:
             identity.subclass,
             cfg.url,
         )
-
-    def _switch_baud(self, link: DeviceLink, baud: int) -> None:
-        """HOSTBAUD, then listen at the new rate; back to the old one if nothing comes."""
-        old = link.transport.baud
-        link.write(encode_command(Command.HOSTBAUD, BAUD_RATES.index(baud)))
-        time.sleep(0.01)  # let the command leave at the old rate
-        link.transport.set_baud(baud)
-        time.sleep(0.01)
-        count = self._sip_count
-        deadline = time.monotonic() + 0.9
-        while time.monotonic() < deadline:
-            link.write(encode_command(Command.PULSE))
-            if self.wait_sip(count, 0.1):
-                self._log.info("HOST port now at %d baud", baud)
-                return
-        self._log.warning("no SIP at %d baud: staying at %d", baud, old)
-        link.transport.set_baud(old)
 
     # -- incoming -----------------------------------------------------------------------
 
@@ -294,13 +212,7 @@ class P3ATClient:
 
     def _on_sip(self, sip: StandardSIP, now_s: float) -> None:
         with self._sip_event:
-            self._tracker.update(sip)
-            _, fresh = self._bank.update(sip)
-            self._fresh |= fresh
-            self._times[fresh] = now_s
-            self._latest = sip
-            self._latest_s = now_s
-            self._sip_count += 1
+            self._book.update(sip, now_s)
             self._sip_event.notify_all()
 
     def _on_lost(self, reason: str) -> None:
@@ -331,7 +243,7 @@ class P3ATClient:
         while not self._closing.wait(cfg.supervise_period_s):
             now = time.monotonic()
             with self._lock:
-                state, link, last_sip = self._state, self._link, self._latest_s
+                state, link, last_sip = self._state, self._link, self._book.latest_s
             if state is LinkState.CONNECTED and link is not None:
                 if now - last_sip > cfg.sip_timeout_s:
                     self._lose(
@@ -369,33 +281,19 @@ class P3ATClient:
         because the client is stopped or not connected."""
         issued = time.monotonic()
         cfg = self.config
-        speed = _clamp(command.speed_mps, cfg.max_speed_mps)
-        turn = _clamp(command.turn_rate_radps, cfg.max_turn_rate_radps)
+        speed = clamp(command.speed_mps, cfg.max_speed_mps)
+        turn = clamp(command.turn_rate_radps, cfg.max_turn_rate_radps)
         with self._lock:
             link = self._link
             if self._stopped or self._state is not LinkState.CONNECTED or link is None:
                 return False
-            frames = self._motion_frames(speed, turn)
+            frames = motion_frames(speed, turn, self._params, cfg.use_vel2)
             try:
                 on_wire = link.write(frames)
             except LinkError:
                 return False
             self.last_command_times_s = (issued, on_wire)
         return True
-
-    def _motion_frames(self, speed_mps: float, turn_rate_radps: float) -> bytes:
-        if self.config.use_vel2:
-            params = self._params
-            half_difference_mm_s = turn_rate_radps / params.diff_conv_factor
-            left = speed_mps * 1000.0 - half_difference_mm_s
-            right = speed_mps * 1000.0 + half_difference_mm_s
-            limit = 127 * params.vel2_divisor
-            arg = vel2_argument(_clamp(left, limit), _clamp(right, limit), params.vel2_divisor)
-            return encode_command(Command.VEL2, arg)
-        # One write for both axes: the wire spaces them, and no STOP can slip between.
-        return encode_command(Command.VEL, round(speed_mps * 1000.0)) + encode_command(
-            Command.RVEL, round(math.degrees(turn_rate_radps))
-        )
 
     def stop(self, reason: str = "stop requested") -> None:
         """Enter the stop state and ramp the robot to a halt (STOP)."""
@@ -455,7 +353,7 @@ class P3ATClient:
     @property
     def status(self) -> LinkStatus:
         with self._lock:
-            age = time.monotonic() - self._latest_s if self._latest is not None else math.inf
+            age = self._book.age_s(time.monotonic())
             return LinkStatus(
                 state=self._state,
                 url=self.config.url,
@@ -463,7 +361,7 @@ class P3ATClient:
                 stop_reason=self._stop_reason,
                 robot_name=self._identity.name,
                 subclass=self._identity.subclass,
-                sip_count=self._sip_count,
+                sip_count=self._book.count,
                 last_sip_age_s=age,
                 reconnects=self._reconnects,
                 bad_frames=self._bad_frames,
@@ -483,7 +381,7 @@ class P3ATClient:
         """Block until more than ``after_count`` SIPs have arrived (for pacing a loop)."""
         deadline = time.monotonic() + timeout_s
         with self._sip_event:
-            while self._sip_count <= after_count:
+            while self._book.count <= after_count:
                 left = deadline - time.monotonic()
                 if left <= 0.0:
                     return False
@@ -494,45 +392,4 @@ class P3ATClient:
         """The newest state; sonar ``fresh`` covers every SIP since the previous ``read``."""
         status = self.status
         with self._lock:
-            sip = self._latest
-            fresh = self._fresh.copy()
-            self._fresh[:] = False
-            ranges = self._bank.ranges_m
-            times = self._times.copy()
-            pose = self._tracker.pose if sip is not None else Pose2D(0.0, 0.0, 0.0)
-            params = self._params
-            stamp = self._latest_s
-        if sip is None:
-            return P3ATReading(
-                stamp, 0, pose, 0.0, 0.0, 0.0, 0.0, ranges, fresh, times, math.nan,
-                False, False, False, status,
-            )  # fmt: skip
-        state = sip_state(sip, params)
-        return P3ATReading(
-            time_s=stamp,
-            sip_count=status.sip_count,
-            odometry=pose,
-            speed_mps=state.speed_mps,
-            turn_rate_radps=state.turn_rate_radps,
-            left_wheel_mps=state.left_wheel_mps,
-            right_wheel_mps=state.right_wheel_mps,
-            sonar_ranges_m=ranges,
-            sonar_fresh=fresh,
-            sonar_times_s=times,
-            battery_v=state.battery_v,
-            motors_enabled=state.motors_enabled,
-            left_stalled=state.left_stalled,
-            right_stalled=state.right_stalled,
-            link=status,
-            extras={
-                "stop_button": state.stop_button,
-                "control_heading_rad": state.control_heading_rad,
-            },
-        )
-
-
-def _clamp(value: float, limit: float) -> float:
-    number = float(value)
-    if not math.isfinite(number):
-        return 0.0  # never let NaN reach the wheels
-    return max(-limit, min(limit, number))
+            return self._book.take_reading(status)

@@ -27,7 +27,7 @@ from ...maps.model import Map
 from ...robots import load_robot
 from ...sim import SimConfig, Simulator
 from ...types import Command as Motion
-from ...types import Pose2D, wrap_angle
+from ...types import Pose2D
 from ..arcos import (
     ClientCommand,
     Command,
@@ -49,6 +49,7 @@ from ..arcos import (
 from .config import EmulatorConfig, Faults
 from .config_packet import config_packet
 from .motion import ArcosMotion
+from .odometry import EmulatedOdometry
 
 __all__ = ["DeviceState", "P3ATDevice"]
 
@@ -93,7 +94,9 @@ class P3ATDevice:
         self.motors_enabled = False
         self.sonar_enabled = [True, True]
         self._polling: list[set[int]] = [set(range(8)), set(range(8, 16))]
-        self._odom = [0.0, 0.0, 0.0]  # x_m, y_m, heading_rad (unwrapped)
+        self._odom = EmulatedOdometry(
+            config.odometry_noise_per_m, config.heading_noise_rad_per_m, self._rng
+        )
         self._ticks = [0.0, 0.0]  # left, right wheel travel, mm
         self._battery_dv = config.battery_dv
         self._digout = 0xFF if config.amrisim_quirks else 0
@@ -124,7 +127,7 @@ class P3ATDevice:
     @property
     def odometry(self) -> Pose2D:
         """Odometry the firmware reports, in its own frame (m, rad)."""
-        return Pose2D(self._odom[0], self._odom[1], wrap_angle(self._odom[2]))
+        return self._odom.pose
 
     # -- input --------------------------------------------------------------------------
 
@@ -185,7 +188,7 @@ class P3ATDevice:
     def _open_session(self, now_s: float) -> None:
         self.state = DeviceState.OPEN
         self._next_sip_s = now_s + self.config.sip_period_s
-        self._odom = [0.0, 0.0, 0.0]
+        self._odom.reset()
         self.motors_enabled = False
         self.sonar_enabled = [True, True]
         self._motion.halt_now()
@@ -212,9 +215,9 @@ class P3ATDevice:
                 motion.halt_now()
         elif number in (Command.VEL, Command.RVEL, Command.ROTATE, Command.VEL2, Command.MOVE):
             if self.motors_enabled or self.config.keep_setpoints_while_disabled:
-                self._motion_command(number, value)
+                motion.command(number, value, self.params)
         elif number in (Command.HEAD, Command.DHEAD, Command.DCHEAD):
-            base = 0.0 if number == Command.HEAD else self._odom[2]
+            base = 0.0 if number == Command.HEAD else self._odom.heading_rad
             if number == Command.DCHEAD and motion.heading_target_rad is not None:
                 base = motion.heading_target_rad
             motion.head(base + math.radians(value))
@@ -223,9 +226,9 @@ class P3ATDevice:
         elif number == Command.E_STOP:
             motion.halt_now()
         elif number == Command.SETO:
-            self._odom = [0.0, 0.0, 0.0]
+            self._odom.reset()
         elif number in (Command.SETV, Command.SETRV, Command.SETA, Command.SETRA):
-            self._set_limit(number, value)
+            motion.set_limit(number, value)
         elif number == Command.SONAR:
             self.sonar_enabled = [value != 0, value != 0]
         elif number == Command.POLLING:
@@ -257,36 +260,6 @@ class P3ATDevice:
         elif number not in COMMANDS_ACCEPTED:
             self.unknown_commands += 1
         return []
-
-    def _motion_command(self, number: int, value: int) -> None:
-        motion = self._motion
-        if number == Command.VEL:
-            motion.set_speed(value / 1000.0)
-        elif number in (Command.RVEL, Command.ROTATE):
-            motion.set_turn_rate(math.radians(value))
-        elif number == Command.MOVE:
-            motion.move(value / 1000.0)
-        else:  # VEL2: high byte left, low byte right, in Vel2Divisor units
-            left, right = unpack_two_bytes(value)
-            left_mm_s = left * self.params.vel2_divisor
-            right_mm_s = right * self.params.vel2_divisor
-            motion.set_speed((left_mm_s + right_mm_s) / 2000.0)
-            motion.set_turn_rate((right_mm_s - left_mm_s) / 2.0 * self.params.diff_conv_factor)
-
-    def _set_limit(self, number: int, value: int) -> None:
-        motion = self._motion
-        if number == Command.SETV and value > 0:
-            motion.trans_vel_max_mps = value / 1000.0
-        elif number == Command.SETRV and value > 0:
-            motion.rot_vel_max_radps = math.radians(value)
-        elif number == Command.SETA and value > 0:
-            motion.trans_accel_mps2 = value / 1000.0
-        elif number == Command.SETA and value < 0:
-            motion.trans_decel_mps2 = -value / 1000.0
-        elif number == Command.SETRA and value > 0:
-            motion.rot_accel_radps2 = math.radians(value)
-        elif number == Command.SETRA and value < 0:
-            motion.rot_decel_radps2 = math.radians(-value)
 
     def _set_polling(self, sequence: bytes) -> None:
         if not sequence:
@@ -331,33 +304,13 @@ class P3ATDevice:
         )
         halted = not self.motors_enabled or self.watchdog_tripped
         motion = self._motion
-        motion.step(dt_s, self._odom[2], halted)
+        motion.step(dt_s, self._odom.heading_rad, halted)
         before = self._sim.pose
         self._sim.step(Motion(motion.speed_mps, motion.turn_rate_radps), dt_s)
-        self._integrate_odometry(before, self._sim.pose)
+        self._odom.integrate(before, self._sim.pose)
         half_mm = motion.turn_rate_radps / self.params.diff_conv_factor
         self._ticks[0] += (motion.speed_mps * 1000.0 - half_mm) * dt_s
         self._ticks[1] += (motion.speed_mps * 1000.0 + half_mm) * dt_s
-
-    def _integrate_odometry(self, before: Pose2D, after: Pose2D) -> None:
-        """Carry the body's motion (in its own frame) into the odometry frame, with noise."""
-        dx, dy = after.x_m - before.x_m, after.y_m - before.y_m
-        c, s = math.cos(before.heading_rad), math.sin(before.heading_rad)
-        forward, lateral = c * dx + s * dy, -s * dx + c * dy
-        turn = wrap_angle(after.heading_rad - before.heading_rad)
-        cfg = self.config
-        distance = math.hypot(forward, lateral)
-        if distance > 0.0 and (cfg.odometry_noise_per_m or cfg.heading_noise_rad_per_m):
-            # Independent errors per tick: the variance grows with the distance travelled.
-            sigma = math.sqrt(distance)
-            forward += self._rng.normal(0.0, cfg.odometry_noise_per_m * sigma)
-            lateral += self._rng.normal(0.0, cfg.odometry_noise_per_m * sigma)
-            turn += self._rng.normal(0.0, cfg.heading_noise_rad_per_m * sigma)
-        heading = self._odom[2]
-        c, s = math.cos(heading), math.sin(heading)
-        self._odom[0] += c * forward - s * lateral
-        self._odom[1] += s * forward + c * lateral
-        self._odom[2] += turn
 
     # -- output -------------------------------------------------------------------------
 
@@ -404,7 +357,7 @@ class P3ATDevice:
         left, right = wheel_velocity_units(motion.speed_mps, motion.turn_rate_radps, params)
         moving = left != 0 or right != 0 or motion.has_setpoint
         stalled = self._sim.in_contact and abs(motion.speed_mps) > 0.01
-        heading = self._odom[2]
+        heading = self._odom.heading_rad
         control = motion.heading_target_rad if motion.heading_target_rad is not None else heading
         flags = int(self.motors_enabled) | (int(self.sonar_enabled[0]) << 1)
         flags |= int(self.sonar_enabled[1]) << 2
@@ -421,8 +374,8 @@ class P3ATDevice:
             if cfg.amrisim_quirks:
                 optional.update(lat_vel=0, temperature_c=-127, state_of_charge=0)
         return StandardSIP(
-            xpos=position_units(self._odom[0], params),
-            ypos=position_units(self._odom[1], params),
+            xpos=position_units(self._odom.x_m, params),
+            ypos=position_units(self._odom.y_m, params),
             thpos=heading_units(heading, params),
             left_vel=left,
             right_vel=right,

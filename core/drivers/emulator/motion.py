@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 from ...types import wrap_angle
+from ..arcos import ArcosParams, Command, unpack_two_bytes
 
 __all__ = ["ArcosMotion", "MotionLimits"]
 
@@ -83,6 +84,36 @@ class ArcosMotion:
 
     def head(self, heading_rad: float) -> None:
         self.heading_target_rad = wrap_angle(heading_rad)
+
+    def command(self, number: int, value: int, params: ArcosParams) -> None:
+        """VEL (mm/s), RVEL / ROTATE (deg/s), MOVE (mm) or VEL2 (wheel bytes) as sent."""
+        if number == Command.VEL:
+            self.set_speed(value / 1000.0)
+        elif number in (Command.RVEL, Command.ROTATE):
+            self.set_turn_rate(math.radians(value))
+        elif number == Command.MOVE:
+            self.move(value / 1000.0)
+        elif number == Command.VEL2:  # high byte left, low byte right, Vel2Divisor units
+            left, right = unpack_two_bytes(value)
+            left_mm_s = left * params.vel2_divisor
+            right_mm_s = right * params.vel2_divisor
+            self.set_speed((left_mm_s + right_mm_s) / 2000.0)
+            self.set_turn_rate((right_mm_s - left_mm_s) / 2.0 * params.diff_conv_factor)
+
+    def set_limit(self, number: int, value: int) -> None:
+        """SETV (mm/s), SETRV (deg/s), SETA / SETRA (+ accel, - decel; mm/s^2, deg/s^2)."""
+        if number == Command.SETV and value > 0:
+            self.trans_vel_max_mps = value / 1000.0
+        elif number == Command.SETRV and value > 0:
+            self.rot_vel_max_radps = math.radians(value)
+        elif number == Command.SETA and value > 0:
+            self.trans_accel_mps2 = value / 1000.0
+        elif number == Command.SETA and value < 0:
+            self.trans_decel_mps2 = -value / 1000.0
+        elif number == Command.SETRA and value > 0:
+            self.rot_accel_radps2 = math.radians(value)
+        elif number == Command.SETRA and value < 0:
+            self.rot_decel_radps2 = math.radians(-value)
 
     def stop(self) -> None:
         """STOP: both axes to zero velocity with the normal decelerations."""
