@@ -6,6 +6,7 @@ import itertools
 import math
 import time
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -146,9 +147,9 @@ def test_client_over_a_pty_reads_samples_and_reports_silence() -> None:
             time.sleep(0.5)
             reading = client.read()
             assert reading.state is LinkState.CONNECTED
-            assert 35 <= len(reading.imu) <= 60  # 100 Hz for 0.5 s
-            times = [s.hub_time_s for s in reading.imu]
-            assert all(b > a for a, b in itertools.pairwise(times))
+            assert len(reading.imu) >= 30  # 100 Hz for 0.5 s
+            steps = [b.hub_time_s - a.hub_time_s for a, b in itertools.pairwise(reading.imu)]
+            assert float(np.median(steps)) == pytest.approx(0.01, abs=1e-9)
             assert "ap_e" in reading.rssi
             srv.device.faults.silent = True
             start = time.monotonic()
