@@ -6,8 +6,12 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 MAP    ?= maps/cluttered.json
 PLOT   ?= demo-trajectory.png
+SPEED  ?= 1
+CHROMIUM ?= /usr/bin/chromium
+SUDO   := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+WEB_DEPS := web/node_modules/.package-lock.json
 
-.PHONY: run test lint typecheck pytest bench clean
+.PHONY: run demo test lint typecheck pytest bench clean web web-check browser e2e
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -17,9 +21,33 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
 	touch $(STAMP)
 
-run: $(STAMP)
+# The console: simulator backend, the default map; prints the URL and the token.
+run: $(STAMP) web
+	$(BIN)/nfnav serve --map $(MAP) --speed $(SPEED)
+
+demo: $(STAMP)
 	$(BIN)/nfnav run --map $(MAP) --robot p3at --plot $(PLOT)
 	@echo "trajectory plot written to $(PLOT)"
+
+# The web client: dependencies from the committed lock file, built into web/dist.
+$(WEB_DEPS): web/package.json web/package-lock.json
+	cd web && npm ci --no-audit --no-fund
+	touch $(WEB_DEPS)
+
+web: $(WEB_DEPS)
+	cd web && npm run build
+
+web-check: $(WEB_DEPS)
+	cd web && npm run typecheck
+
+# Debian's Chromium for the end-to-end suite; a missing browser that cannot be installed
+# fails the build (never a skip).
+browser:
+	@test -x $(CHROMIUM) || ($(SUDO) apt-get update && $(SUDO) apt-get install -y chromium)
+	@test -x $(CHROMIUM)
+
+e2e: $(STAMP) web browser
+	cd web && NFNAV_CHROMIUM=$(CHROMIUM) npm run e2e
 
 lint: $(STAMP)
 	$(BIN)/ruff check core server tests
@@ -31,7 +59,7 @@ typecheck: $(STAMP)
 pytest: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q
 
-test: lint typecheck pytest
+test: lint typecheck pytest web-check e2e
 
 bench: $(STAMP)
 	$(BIN)/nfnav bench --profile

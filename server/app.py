@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
@@ -27,7 +28,7 @@ from server.session import RobotSession
 from server.settings import Settings, SettingsError
 from server.ws import router as ws_router
 
-__all__ = ["create_app", "default_web_dir", "resolve_map_spec"]
+__all__ = ["build_openapi", "create_app", "default_web_dir", "resolve_map_spec"]
 
 
 def default_web_dir() -> Path:
@@ -47,6 +48,19 @@ def resolve_map_spec(spec: str) -> Map:
         return load_map(path)
     except MapFormatError as exc:
         raise SettingsError(f"map {spec!r}: {exc}") from exc
+
+
+def _add_routes(app: FastAPI) -> None:
+    for module in (run, mode, world, maps, params, state, lease):
+        app.include_router(module.router)
+    app.include_router(ws_router)
+
+
+def build_openapi() -> dict[str, Any]:
+    """The OpenAPI document, without a session (for the TypeScript generator)."""
+    app = FastAPI(title="nfnav console", version=server.__version__)
+    _add_routes(app)
+    return app.openapi()
 
 
 def create_app(settings: Settings) -> FastAPI:
@@ -82,9 +96,7 @@ def create_app(settings: Settings) -> FastAPI:
     async def _denied(_r: Request, exc: ControlDenied) -> JSONResponse:
         return JSONResponse({"type": "error", "detail": str(exc)}, status_code=exc.status_code)
 
-    for module in (run, mode, world, maps, params, state, lease):
-        app.include_router(module.router)
-    app.include_router(ws_router)
+    _add_routes(app)
     web_dir = settings.web_dir or default_web_dir()
     if (web_dir / "index.html").is_file():
         app.mount("/", StaticFiles(directory=web_dir, html=True), name="web")

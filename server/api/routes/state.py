@@ -11,15 +11,16 @@ from core.nav.registry import controller_names
 from server.api.deps import SessionDep, SettingsDep, Viewer
 from server.errors import NotFoundError
 from server.schemas import SessionOut, TrajectoryOut
+from server.wire import StateOut
 from server.ws import PROTOCOL
 
 router = APIRouter(prefix="/api", tags=["state"], dependencies=[Viewer])
 
 
 @router.get("/state")
-async def get_state(session: SessionDep) -> dict[str, object]:
+async def get_state(session: SessionDep) -> StateOut:
     """The newest state; its layout is documented in :mod:`server.telemetry`."""
-    return session.state()
+    return StateOut.model_validate(session.state())
 
 
 @router.get(

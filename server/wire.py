@@ -1,0 +1,122 @@
+"""Websocket messages and the published state as typed models (the wire schema).
+
+These mirror :mod:`server.telemetry` and :mod:`server.ws`; the TypeScript types of the web
+client are generated from them (``server.tsgen``). ``GET /api/state`` answers a
+:class:`StateOut`, so the REST and websocket views of the state share one schema.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict
+
+__all__ = [
+    "Attitude",
+    "CommandOut",
+    "DeltaMsg",
+    "LeaseState",
+    "LoopTiming",
+    "PongMsg",
+    "PoseOut",
+    "SnapshotMsg",
+    "SonarOut",
+    "StateOut",
+    "WorldMsg",
+]
+
+
+class _Wire(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class PoseOut(_Wire):
+    x_m: float
+    y_m: float
+    heading_rad: float
+
+
+class Attitude(_Wire):
+    roll_rad: float | None
+    pitch_rad: float | None
+    yaw_rad: float | None
+
+
+class SonarOut(_Wire):
+    ranges_m: list[float | None]
+    origins_xy_m: list[list[float]]
+    headings_rad: list[float]
+
+
+class CommandOut(_Wire):
+    speed_mps: float
+    turn_rate_radps: float
+    steering_rad: float | None
+
+
+class LoopTiming(_Wire):
+    step_time_us: float | None
+    cycle_ms: float | None
+    rate_hz: float | None
+
+
+class LeaseState(_Wire):
+    holder: str | None
+    holder_name: str
+    version: int
+    notice: str
+
+
+class StateOut(_Wire):
+    type: Literal["state"] = "state"
+    seq: int
+    time_s: float
+    stamp_unix_s: float
+    run_state: Literal["idle", "running", "paused", "finished"]
+    mode: str
+    controller: str
+    speed: float | Literal["max"]
+    pose_true: PoseOut
+    pose_est: PoseOut | None
+    pose_odom: PoseOut | None
+    covariance: list[list[float]] | None
+    attitude_true: Attitude
+    attitude_est: Attitude | None
+    sonar: SonarOut
+    command: CommandOut
+    speed_mps: float
+    turn_rate_radps: float
+    steering_rad: float
+    explain: dict[str, Any]
+    loop: LoopTiming
+    footprint_xy_m: list[list[float]]
+    collisions: int
+    goal_reached: bool
+    goal_xy_m: list[float] | None
+    map_version: int
+    lease: LeaseState
+
+
+class WorldMsg(_Wire):
+    type: Literal["world"] = "world"
+    map_version: int
+    map: dict[str, Any]
+
+
+class SnapshotMsg(_Wire):
+    type: Literal["snapshot"] = "snapshot"
+    protocol: str
+    state: StateOut
+    world: WorldMsg
+
+
+class DeltaMsg(_Wire):
+    type: Literal["delta"] = "delta"
+    seq: int
+    stamp_unix_s: float
+    changes: dict[str, Any]
+
+
+class PongMsg(_Wire):
+    type: Literal["pong"] = "pong"
+    t: float | int | str | None

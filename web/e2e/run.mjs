@@ -1,0 +1,242 @@
+// End-to-end: the console in Debian's Chromium, driven as a user would (playwright-core).
+// Starts `nfnav serve` on a free port; fails on any console error of either page.
+import { spawn } from "node:child_process";
+import { mkdtempSync, existsSync, rmSync } from "node:fs";
+import { createServer } from "node:net";
+import { tmpdir } from "node:os";
+import { join, resolve } from "node:path";
+import { chromium } from "playwright-core";
+
+const ROOT = resolve(import.meta.dirname, "..", "..");
+const CHROMIUM = process.env.NFNAV_CHROMIUM ?? "/usr/bin/chromium";
+const TOKEN = "e2e-token";
+const SCREENSHOT = process.env.NFNAV_SCREENSHOT ?? "/tmp/nfnav-console.png";
+const FLAGS = [
+  "--headless",
+  "--no-sandbox",
+  "--disable-gpu",
+  "--disable-quic",
+  "--no-first-run",
+  "--disable-background-networking",
+  "--disable-component-update",
+  "--disable-sync",
+];
+
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+function freePort() {
+  return new Promise((ok) => {
+    const s = createServer();
+    s.listen(0, "127.0.0.1", () => {
+      const { port } = s.address();
+      s.close(() => ok(port));
+    });
+  });
+}
+
+async function waitFor(what, pred, timeoutMs = 15000) {
+  const end = Date.now() + timeoutMs;
+  let last;
+  while (Date.now() < end) {
+    last = await pred();
+    if (last) return last;
+    await sleep(100);
+  }
+  throw new Error(`timed out waiting for ${what}`);
+}
+
+let failures = 0;
+async function step(name, fn) {
+  const t0 = Date.now();
+  try {
+    await fn();
+    console.log(`ok   ${name} (${Date.now() - t0} ms)`);
+  } catch (err) {
+    failures++;
+    console.log(`FAIL ${name}: ${err.message}`);
+    throw err;
+  }
+}
+
+function check(cond, message) {
+  if (!cond) throw new Error(message);
+}
+
+async function main() {
+  if (!existsSync(CHROMIUM)) {
+    console.log(`FAIL no browser at ${CHROMIUM}: run 'make browser' (apt-get install chromium)`);
+    process.exit(1);
+  }
+  const port = await freePort();
+  const base = `http://127.0.0.1:${port}`;
+  const maps = mkdtempSync(join(tmpdir(), "nfnav-e2e-maps-"));
+  const profile = mkdtempSync(join(tmpdir(), "nfnav-e2e-profile-"));
+  const server = spawn(
+    join(ROOT, ".venv", "bin", "nfnav"),
+    ["serve", "--port", String(port), "--token", TOKEN, "--speed", "4", "--maps-dir", maps],
+    { cwd: ROOT, stdio: ["ignore", "pipe", "inherit"] },
+  );
+  const api = async (method, path, body) => {
+    const r = await fetch(base + path, {
+      method,
+      headers: { Authorization: `Bearer ${TOKEN}`, "Content-Type": "application/json", "X-Nfnav-Client": "e2e-script" },
+      body: body === undefined ? undefined : JSON.stringify(body),
+    });
+    return r.json();
+  };
+  const state = () => api("GET", "/api/state");
+  let context;
+  const errors = [];
+  try {
+    await waitFor("the server", async () => {
+      try {
+        return (await fetch(`${base}/api/session`)).ok;
+      } catch {
+        return false;
+      }
+    });
+    context = await chromium.launchPersistentContext(profile, {
+      executablePath: CHROMIUM,
+      headless: true,
+      args: FLAGS,
+      viewport: { width: 1400, height: 860 },
+    });
+    const watch = (page, who) => {
+      page.on("console", (m) => {
+        if (m.type() === "error") errors.push(`${who}: ${m.text()}`);
+      });
+      page.on("pageerror", (e) => errors.push(`${who}: ${e.message}`));
+    };
+    const op = await context.newPage();
+    watch(op, "operator");
+    const canvas = op.locator("#map-canvas");
+    const toScreen = async (x, y) => {
+      const world = (await api("GET", "/api/world")).map;
+      const box = await canvas.boundingBox();
+      const b = world.bounds;
+      const scale = 0.95 * Math.min(box.width / (b.xmax - b.xmin), box.height / (b.ymax - b.ymin));
+      const cx = (b.xmin + b.xmax) / 2;
+      const cy = (b.ymin + b.ymax) / 2;
+      return [box.x + (x - cx) * scale + box.width / 2, box.y + box.height / 2 - (y - cy) * scale];
+    };
+    const drag = async (a, b) => {
+      const [ax, ay] = await toScreen(...a);
+      const [bx, by] = await toScreen(...b);
+      await op.mouse.move(ax, ay);
+      await op.mouse.down();
+      await op.mouse.move((ax + bx) / 2, (ay + by) / 2, { steps: 3 });
+      await op.mouse.move(bx, by, { steps: 3 });
+      await op.mouse.up();
+    };
+
+    await step("open the page", async () => {
+      await op.goto(`${base}/?token=${TOKEN}`);
+      await op.locator("#status-conn", { hasText: "connected" }).waitFor();
+      check((await op.locator("#run-state").textContent()).includes("idle"), "run state is not idle");
+    });
+
+    await step("new empty map", async () => {
+      await op.fill("#map-name", "e2e-room");
+      await op.click("text=New");
+      await waitFor("the new map", async () => (await api("GET", "/api/session")).map === "e2e-room");
+      await sleep(300); // let the canvas fit the new bounds
+    });
+
+    await step("draw an obstacle", async () => {
+      const before = (await api("GET", "/api/world")).map.obstacles.length;
+      await op.click("button[data-tool=rect]");
+      await drag([4.5, 6.5], [5.5, 7.5]);
+      await waitFor("the obstacle", async () => (await api("GET", "/api/world")).map.obstacles.length === before + 1);
+    });
+
+    await step("set start (drag for heading) and goal", async () => {
+      await op.click("button[data-tool=start]");
+      await drag([2, 4], [3, 4]);
+      await waitFor("the start", async () => {
+        const p = (await state()).pose_true;
+        return Math.abs(p.x_m - 2) < 0.15 && Math.abs(p.y_m - 4) < 0.15 && Math.abs(p.heading_rad) < 0.2;
+      });
+      await op.click("button[data-tool=goal]");
+      const [gx, gy] = await toScreen(6.5, 4);
+      await op.mouse.click(gx, gy);
+      await waitFor("the goal", async () => {
+        const g = (await state()).goal_xy_m;
+        return g && Math.abs(g[0] - 6.5) < 0.15 && Math.abs(g[1] - 4) < 0.15;
+      });
+      await op.click("button[data-tool=pan]");
+    });
+
+    const viewer = await context.newPage();
+    watch(viewer, "viewer");
+    await step("a viewer page opens without a token", async () => {
+      await viewer.goto(base + "/");
+      await viewer.locator("#status-conn", { hasText: "connected" }).waitFor();
+    });
+
+    await step("start: the robot reaches the goal", async () => {
+      await op.click("#run-start");
+      await waitFor("the goal", async () => (await state()).run_state === "finished", 30000);
+      await op.locator("#run-state", { hasText: "goal reached" }).waitFor();
+    });
+
+    await step("plots and grid updated", async () => {
+      const points = Number(await op.locator("#plot-euler").getAttribute("data-points"));
+      check(points > 10, `euler plot has ${points} points`);
+      const occupied = Number(await canvas.getAttribute("data-grid-occupied"));
+      check(occupied > 0, "the grid heat map has no occupied cell");
+    });
+
+    await step("the viewer follows without control", async () => {
+      await viewer.locator("#run-state", { hasText: "finished" }).waitFor({ timeout: 5000 });
+      const t = Number(await viewer.locator("#map-canvas").getAttribute("data-time"));
+      check(t > 1, `viewer map time ${t}`);
+      const r = await fetch(`${base}/api/run/start`, { method: "POST" });
+      check(r.status === 401, `control without token answered ${r.status}`);
+    });
+
+    await step("teleop: held key drives, release stops", async () => {
+      await op.click("#mode-teleop");
+      await waitFor("teleop mode", async () => (await state()).mode === "teleop");
+      await op.locator("#mode-teleop.active").waitFor(); // the page has seen the mode too
+      const x0 = (await state()).pose_true.x_m;
+      await op.keyboard.down("s");
+      await waitFor("motion", async () => (await state()).speed_mps < -0.1, 5000);
+      await sleep(600); // held longer than the deadman: commands keep coming at 10 Hz
+      check((await state()).command.speed_mps < 0, "teleop stopped while the key was held");
+      await op.keyboard.up("s");
+      await waitFor("stop after release", async () => {
+        const s = await state();
+        return s.command.speed_mps === 0 && Math.abs(s.speed_mps) < 0.02;
+      }, 3000);
+      check((await state()).pose_true.x_m < x0 - 0.05, "the robot did not back up");
+    });
+
+    await step("STOP during a run", async () => {
+      await api("PUT", "/api/world/goal", { x_m: 8.5, y_m: 8.5 });
+      await op.click("#mode-auto");
+      await op.click("#run-start");
+      await waitFor("driving", async () => (await state()).speed_mps > 0.1, 10000);
+      await op.click("#big-stop");
+      await waitFor("stopped", async () => {
+        const s = await state();
+        return s.mode === "stop" && Math.abs(s.speed_mps) < 0.02;
+      }, 3000);
+    });
+
+    await op.screenshot({ path: SCREENSHOT });
+    console.log(`screenshot: ${SCREENSHOT}`);
+    check(errors.length === 0, `console errors:\n${errors.join("\n")}`);
+    console.log("e2e: all steps passed");
+  } catch (err) {
+    if (failures === 0) console.log(`FAIL ${err.message}`);
+    failures++;
+  } finally {
+    await context?.close();
+    server.kill("SIGTERM");
+    rmSync(maps, { recursive: true, force: true });
+    rmSync(profile, { recursive: true, force: true });
+  }
+  process.exit(failures === 0 ? 0 : 1);
+}
+
+main();

@@ -1,0 +1,51 @@
+// The websocket: subprotocol nfnav.v1, snapshot then deltas, binary grid frames; reconnects.
+import type { DeltaMsg, SnapshotMsg, WorldMsg } from "../generated/api";
+import { decodeGrid } from "./grid";
+import type { Store, WorldMap } from "./store";
+
+export const PROTOCOL = "nfnav.v1";
+
+export function connect(store: Store, token: string): () => void {
+  let ws: WebSocket | null = null;
+  let closed = false;
+  let retry: number | undefined;
+
+  const open = (): void => {
+    const scheme = window.location.protocol === "https:" ? "wss" : "ws";
+    const q = token ? `?token=${encodeURIComponent(token)}` : "";
+    ws = new WebSocket(`${scheme}://${window.location.host}/ws${q}`, [PROTOCOL]);
+    ws.binaryType = "arraybuffer";
+    ws.onopen = () => store.dispatch({ type: "connected", connected: true });
+    ws.onclose = () => {
+      store.dispatch({ type: "connected", connected: false });
+      if (!closed) retry = window.setTimeout(open, 1000);
+    };
+    ws.onmessage = (ev: MessageEvent<string | ArrayBuffer>) => {
+      if (typeof ev.data !== "string") {
+        store.dispatch({ type: "grid", grid: decodeGrid(ev.data, store.value.grid) });
+        return;
+      }
+      const msg = JSON.parse(ev.data) as SnapshotMsg | DeltaMsg | WorldMsg | { type: "pong" };
+      if (msg.type === "snapshot") {
+        const m = msg as SnapshotMsg;
+        store.dispatch({
+          type: "snapshot",
+          state: m.state,
+          world: m.world.map as unknown as WorldMap,
+          mapVersion: m.world.map_version,
+        });
+      } else if (msg.type === "delta") {
+        store.dispatch({ type: "delta", changes: (msg as DeltaMsg).changes });
+      } else if (msg.type === "world") {
+        const m = msg as WorldMsg;
+        store.dispatch({ type: "world", world: m.map as unknown as WorldMap, mapVersion: m.map_version });
+      }
+    };
+  };
+  open();
+  return () => {
+    closed = true;
+    if (retry !== undefined) window.clearTimeout(retry);
+    ws?.close();
+  };
+}

@@ -1,0 +1,119 @@
+// The map: obstacles, grid heat map, robot, sonar, trails, start, goal, access points.
+// Drag with the pan tool (or the middle button) to pan, wheel to zoom; other tools go to the
+// editor's pointer handler in world metres.
+import { el, type Panel, type View } from "../../core/panel";
+import { drawGoal, drawGrid, drawPreview, drawRobot, drawTrail, drawWorld, toWorld } from "./layers";
+
+export const mapPanel: Panel = (ctx) => {
+  const canvas = el("canvas", { id: "map-canvas", "data-testid": "map" });
+  ctx.root.append(canvas);
+  const view: View = { cx: 0, cy: 0, scale: 40 };
+  let fitted = "";
+  let dirty = true;
+  let countedGrid: Uint8Array | null = null;
+  let raf = 0;
+
+  const fit = (): void => {
+    const m = ctx.store.value.world;
+    if (!m) return;
+    const b = m.bounds;
+    view.cx = (b.xmin + b.xmax) / 2;
+    view.cy = (b.ymin + b.ymax) / 2;
+    view.scale = 0.95 * Math.min(canvas.width / (b.xmax - b.xmin), canvas.height / (b.ymax - b.ymin));
+  };
+
+  const draw = (): void => {
+    raf = 0;
+    const rect = canvas.getBoundingClientRect();
+    const w = Math.max(1, Math.round(rect.width));
+    const h = Math.max(1, Math.round(rect.height));
+    if (canvas.width !== w || canvas.height !== h) {
+      canvas.width = w;
+      canvas.height = h;
+      fitted = "";
+    }
+    const s = ctx.store.value;
+    if (s.world && fitted !== s.world.name) {
+      fit();
+      fitted = s.world.name;
+    }
+    if (s.grid && s.grid.cells !== countedGrid) {
+      // Occupied cells, for tests and the curious: the heat map's content as a number.
+      countedGrid = s.grid.cells;
+      let n = 0;
+      for (const v of s.grid.cells) if (v > 0) n++;
+      canvas.dataset["gridOccupied"] = String(n);
+    }
+    if (s.state) canvas.dataset["time"] = s.state.time_s.toFixed(1);
+    const g = canvas.getContext("2d");
+    if (!g) return;
+    g.fillStyle = "#f7f7f2";
+    g.fillRect(0, 0, w, h);
+    drawGrid(g, view, w, h, s.grid);
+    if (s.world) drawWorld(g, view, w, h, s.world);
+    drawTrail(g, view, w, h, s.trail, "#1d3557");
+    drawTrail(g, view, w, h, s.estTrail, "#6a4c93");
+    if (s.state) {
+      drawGoal(g, view, w, h, s.state.goal_xy_m);
+      drawRobot(g, view, w, h, s.state);
+    }
+    drawPreview(g, view, w, h, ctx.mapPointer.preview);
+    dirty = false;
+  };
+
+  const schedule = (): void => {
+    dirty = true;
+    if (raf === 0) raf = window.requestAnimationFrame(draw);
+  };
+
+  let panFrom: [number, number] | null = null;
+  const world = (ev: PointerEvent): [number, number] => {
+    const r = canvas.getBoundingClientRect();
+    return toWorld(view, canvas.width, canvas.height, ev.clientX - r.left, ev.clientY - r.top);
+  };
+  canvas.addEventListener("pointerdown", (ev) => {
+    if (ctx.tool.current === "pan" || ev.button === 1) {
+      panFrom = [ev.clientX, ev.clientY];
+      return;
+    }
+    const [x, y] = world(ev);
+    if (ctx.mapPointer.handler?.({ kind: "down", x, y })) schedule();
+  });
+  canvas.addEventListener("pointermove", (ev) => {
+    if (panFrom) {
+      view.cx -= (ev.clientX - panFrom[0]) / view.scale;
+      view.cy += (ev.clientY - panFrom[1]) / view.scale;
+      panFrom = [ev.clientX, ev.clientY];
+      schedule();
+      return;
+    }
+    const [x, y] = world(ev);
+    if (ctx.mapPointer.handler?.({ kind: "move", x, y })) schedule();
+  });
+  canvas.addEventListener("pointerup", (ev) => {
+    if (panFrom) {
+      panFrom = null;
+      return;
+    }
+    const [x, y] = world(ev);
+    if (ctx.mapPointer.handler?.({ kind: "up", x, y })) schedule();
+  });
+  canvas.addEventListener(
+    "wheel",
+    (ev) => {
+      ev.preventDefault();
+      view.scale *= Math.exp(-ev.deltaY * 0.001);
+      schedule();
+    },
+    { passive: false },
+  );
+  const unsub = ctx.store.subscribe(schedule);
+  window.addEventListener("resize", schedule);
+  schedule();
+  void dirty;
+  return () => {
+    unsub();
+    window.removeEventListener("resize", schedule);
+    canvas.remove();
+  };
+};

@@ -1,0 +1,45 @@
+// Run controls: start, pause, step, reset, speed, controller.
+import { el, type Panel } from "../../core/panel";
+
+export const runPanel: Panel = (ctx) => {
+  const h = el("h2", {}, "Run");
+  const bar = el("div", { class: "toolbar" });
+  const actions: [string, string][] = [
+    ["start", "Start"],
+    ["pause", "Pause"],
+    ["step", "Step"],
+    ["reset", "Reset"],
+  ];
+  for (const [path, label] of actions) {
+    const b = el("button", { id: `run-${path}` }, label);
+    b.onclick = () => ctx.api.send("POST", `/api/run/${path}`);
+    bar.append(b);
+  }
+  const speed = el("select", { id: "run-speed", title: "simulator pace" });
+  for (const s of ["1", "2", "4", "8", "max"]) speed.append(el("option", { value: s }, s === "max" ? "max" : `${s}×`));
+  speed.onchange = () => ctx.api.send("PUT", "/api/run/speed", { speed: speed.value });
+  const controller = el("select", { id: "run-controller" });
+  controller.onchange = () => ctx.api.send("PUT", "/api/controller", { name: controller.value });
+  const line = el("div", { class: "readout", id: "run-state" });
+  bar.append(speed, controller);
+  ctx.root.append(h, bar, line);
+  ctx.api
+    .call<{ name: string; available: string[] }>("GET", "/api/controller")
+    .then((c) => {
+      controller.replaceChildren(...c.available.map((n) => el("option", { value: n }, n)));
+      controller.value = c.name;
+    })
+    .catch(() => undefined);
+  const unsub = ctx.store.subscribe((s) => {
+    const st = s.state;
+    if (!st) return;
+    line.textContent = `${st.run_state} · t = ${st.time_s.toFixed(1)} s · ${st.goal_reached ? "goal reached" : "en route"} · collisions ${st.collisions}`;
+    const sp = String(st.speed);
+    if (document.activeElement !== speed && speed.value !== sp) speed.value = sp;
+    if (document.activeElement !== controller && controller.value !== st.controller) controller.value = st.controller;
+  });
+  return () => {
+    unsub();
+    ctx.root.replaceChildren();
+  };
+};
