@@ -21,7 +21,9 @@ import time
 from collections import deque
 from dataclasses import replace
 
-from core.loop import ControlLoop, Cycle
+import numpy as np
+
+from core.loop import ControlLoop, Cycle, OnboardLocalisation, make_onboard_localisation
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
 from core.nav.registry import controller_names, make_navigator
@@ -89,9 +91,8 @@ class RobotSession:
         self.start, self.goal = _start_goal(self.map)
         self.sim = self._make_sim(self._start_pose())
         self.navigator: Navigator = make_navigator(self.controller, robot)
-        self.loop = ControlLoop(
-            self.sim, self.navigator, self._goal_xy(), settings.control_period_s
-        )
+        self.loop = ControlLoop(self.sim, self.navigator, self._goal_xy())
+        self._rewire()
         self.run_state = "idle"
         self.mode = "stop"
         self._teleop = Command.stop()
@@ -118,9 +119,20 @@ class RobotSession:
     def _goal_xy(self) -> tuple[float, float] | None:
         return None if self.goal is None else (self.goal.x_m, self.goal.y_m)
 
+    def _localisation(self) -> OnboardLocalisation | None:
+        """A fresh localiser started at the robot's pose (when the settings ask for one)."""
+        if not self.settings.localiser:
+            return None
+        rng = np.random.default_rng(self.settings.seed)
+        return make_onboard_localisation(self.map, self.robot, self.sim.pose, rng)
+
     def _rewire(self) -> None:
         self.loop = ControlLoop(
-            self.sim, self.navigator, self._goal_xy(), self.settings.control_period_s
+            self.sim,
+            self.navigator,
+            self._goal_xy(),
+            self.settings.control_period_s,
+            localisation=self._localisation(),
         )
 
     def touch(self) -> None:
@@ -165,6 +177,7 @@ class RobotSession:
         self.mode = "stop"
         self.sim.reset(self._start_pose())
         self.navigator.reset(self.map)
+        self._rewire()  # the localiser restarts at the start pose
         self.trajectory.clear()
         self.last_cycle = None
         self.touch()
@@ -269,6 +282,7 @@ class RobotSession:
         self.map_version += 1
         if self.run_state == "idle":
             self.sim.reset(self._start_pose())
+            self._rewire()
         self.touch()
 
     # -- parameters -----------------------------------------------------------------------
@@ -363,8 +377,7 @@ class RobotSession:
         snap = self.sim.snapshot()
         cyc = self.last_cycle
         cmd = cyc.command if cyc is not None else Command.stop()
-        extras = cyc.observation.extras if cyc is not None else {}
-        est = getattr(cyc, "estimate", None) if cyc is not None else None
+        est = cyc.estimate if cyc is not None else self.loop.estimate
         yaw_true = snap.pose.heading_rad
         state: dict[str, object] = {
             "type": "state",
@@ -376,11 +389,14 @@ class RobotSession:
             "controller": self.controller,
             "speed": "max" if self.speed_factor is None else self.speed_factor,
             "pose_true": pose_json(snap.pose),
-            "pose_est": pose_json(getattr(est, "pose", None)),
-            "pose_odom": pose_json(getattr(est, "odometry_pose", None)),
-            "covariance": getattr(est, "covariance", None),
+            "pose_est": pose_json(est.pose if est is not None else None),
+            "pose_odom": None,  # no odometry-only track is kept yet
+            "covariance": [list(r) for r in est.position_cov_m2] if est is not None else None,
+            # The simulator's ground is flat: true roll and pitch are zero.
             "attitude_true": {"roll_rad": 0.0, "pitch_rad": 0.0, "yaw_rad": yaw_true},
-            "attitude_est": extras.get("attitude_rad") if isinstance(extras, dict) else None,
+            "attitude_est": None
+            if est is None
+            else {"roll_rad": est.roll_rad, "pitch_rad": est.pitch_rad, "yaw_rad": est.yaw_rad},
             "sonar": {
                 "ranges_m": list(snap.sonar_ranges_m),
                 "origins_xy_m": [list(o) for o in snap.sonar_origins],

@@ -73,6 +73,7 @@ class Settings:
     robot: str = ""
     seed: int = 0
     noise: str = "none"
+    localiser: bool = False
     maps_dir: Path | None = None
     web_dir: Path | None = None
     extra: Mapping[str, str] = field(default_factory=dict)
@@ -80,6 +81,17 @@ class Settings:
     @property
     def speed_label(self) -> str:
         return "max" if self.speed_factor is None else f"{self.speed_factor:g}"
+
+
+def _on_off(value: object | None) -> bool:
+    if value is None or isinstance(value, bool):
+        return bool(value)
+    text = str(value).strip().lower()
+    if text in ("on", "1", "true", "yes"):
+        return True
+    if text in ("off", "0", "false", "no", ""):
+        return False
+    raise SettingsError(f"localiser {value!r}: give on or off")
 
 
 def _pick(flags: Mapping[str, object], env: Mapping[str, str], key: str) -> object | None:
@@ -137,6 +149,7 @@ def load_settings(
         robot=str(_pick(flags, env, "robot") or ""),
         seed=int(str(_pick(flags, env, "seed") or 0)),
         noise=str(_pick(flags, env, "noise") or "none"),
+        localiser=_on_off(_pick(flags, env, "localiser")),
         maps_dir=Path(str(maps_dir_raw)) if maps_dir_raw else None,
         web_dir=Path(str(web_dir_raw)) if web_dir_raw else None,
     )

@@ -6,7 +6,8 @@ Layout (every key always present; unknown values are ``null``):
   cycle finished: the websocket latency is measured from it);
 - ``run_state`` (idle / running / paused / finished), ``mode``, ``controller``;
 - ``pose_true`` / ``pose_est`` / ``pose_odom``: ``{x_m, y_m, heading_rad}`` in the world
-  frame; ``covariance``: the estimate's 3x3 (x, y, heading) covariance, row-major, or null;
+  frame (estimate only with ``--localiser on``; no odometry-only track yet: null);
+  ``covariance``: the estimate's 2x2 position covariance (m^2), row-major, or null;
 - ``attitude_true`` / ``attitude_est``: ``{roll_rad, pitch_rad, yaw_rad}``;
 - ``sonar``: ``{ranges_m, origins_xy_m, headings_rad}`` in the world frame;
 - ``command``: what was sent, ``{speed_mps, turn_rate_radps, steering_rad}``;

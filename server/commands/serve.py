@@ -30,6 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--robot", help="robot (default: the map's)")
     p.add_argument("--seed", type=int, help="simulator seed")
     p.add_argument("--noise", help="sonar noise: none, thesis or SPEC")
+    p.add_argument(
+        "--localiser", help="on: the navigator drives on the fusion localiser's estimate"
+    )
     p.set_defaults(func=_serve)
 
 
@@ -53,6 +56,7 @@ def _serve(args: argparse.Namespace) -> int:
             "robot",
             "seed",
             "noise",
+            "localiser",
         )
     }
     try:
