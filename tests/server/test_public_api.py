@@ -1,0 +1,42 @@
+"""The server's public names are pinned: a change here is a deliberate API change."""
+
+from __future__ import annotations
+
+import importlib
+
+import pytest
+
+PUBLIC = {
+    "server.app": ["build_openapi", "create_app", "default_web_dir", "resolve_map_spec"],
+    "server.settings": ["Settings", "SettingsError", "is_loopback", "load_settings", "parse_speed"],
+    "server.session": ["BEHAVIOUR_LOCKS", "RobotSession"],
+    "server.ws": ["PROTOCOL", "router"],
+    "server.grid_codec": ["GridFrame", "decode_frame", "encode_delta", "encode_full", "quantise"],
+    "server.lease": ["Lease"],
+    "server.maps_store": ["MapStore"],
+    "server.errors": [
+        "ControlDenied",
+        "InvalidInputError",
+        "NotAllowedError",
+        "NotFoundError",
+        "SessionError",
+    ],
+    "server.tsgen": ["generate", "main"],
+}
+
+
+@pytest.mark.parametrize("module", sorted(PUBLIC))
+def test_all_is_pinned(module: str) -> None:
+    mod = importlib.import_module(module)
+    assert sorted(mod.__all__) == sorted(PUBLIC[module])
+    for name in mod.__all__:
+        assert hasattr(mod, name)
+
+
+def test_error_tree() -> None:
+    from server import errors
+
+    for cls in (errors.NotAllowedError, errors.NotFoundError, errors.InvalidInputError):
+        assert issubclass(cls, errors.SessionError)
+    assert errors.NotFoundError.status_code == 404
+    assert errors.InvalidInputError.status_code == 422
