@@ -149,6 +149,16 @@ async function main() {
       await waitFor("the obstacle", async () => (await api("GET", "/api/world")).map.obstacles.length === before + 1);
     });
 
+    await step("move the obstacle", async () => {
+      await op.click("button[data-tool=move]");
+      await drag([5, 7], [6, 7]);
+      await waitFor("the move", async () => {
+        const obs = (await api("GET", "/api/world")).map.obstacles;
+        const last = obs[obs.length - 1];
+        return last && Math.abs(last.points[0][0] - 5.5) < 0.1;
+      });
+    });
+
     await step("set start (drag for heading) and goal", async () => {
       await op.click("button[data-tool=start]");
       await drag([2, 4], [3, 4]);

@@ -2,7 +2,7 @@
 import type { Api } from "./api";
 import type { Store } from "./store";
 
-export type Tool = "pan" | "rect" | "wall" | "delete" | "start" | "goal" | "ap";
+export type Tool = "pan" | "rect" | "polygon" | "wall" | "move" | "delete" | "start" | "goal" | "ap";
 
 export interface View {
   // world metres -> canvas pixels: px = (x - cx) * scale + w/2, py = h/2 - (y - cy) * scale

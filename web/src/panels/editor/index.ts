@@ -5,7 +5,9 @@ import { obstacleAt, rectangle } from "./tools";
 const TOOLS: [Tool, string][] = [
   ["pan", "Pan"],
   ["rect", "Rectangle"],
+  ["polygon", "Polygon"],
   ["wall", "Wall"],
+  ["move", "Move"],
   ["delete", "Delete"],
   ["start", "Start"],
   ["goal", "Goal"],
@@ -94,9 +96,50 @@ export const editorPanel: Panel = (ctx) => {
 
   let anchor: [number, number] | null = null;
   let apCount = 0;
+  let moving: string | null = null;
+  // Polygon: each click adds a vertex; a click near the first vertex closes it.
+  let vertices: [number, number][] = [];
+  ctx.tool.listeners.add(() => {
+    vertices = [];
+    ctx.mapPointer.preview = [];
+  });
   ctx.mapPointer.handler = (e) => {
     const t = ctx.tool.current;
     const p: [number, number] = [e.x, e.y];
+    if (t === "polygon") {
+      if (e.kind !== "down") return false;
+      const first = vertices[0];
+      if (first && vertices.length >= 3 && Math.hypot(p[0] - first[0], p[1] - first[1]) < 0.25) {
+        ctx.api.send("POST", "/api/world/obstacles", { kind: "polygon", points: vertices });
+        vertices = [];
+        ctx.mapPointer.preview = [];
+      } else {
+        vertices.push(p);
+        ctx.mapPointer.preview = [...vertices];
+      }
+      return true;
+    }
+    if (t === "move") {
+      if (e.kind === "down") {
+        moving = obstacleAt(ctx.store.value.world?.obstacles ?? [], e.x, e.y)?.id ?? null;
+        anchor = moving ? p : null;
+        return false;
+      }
+      if (e.kind === "move" && anchor) {
+        ctx.mapPointer.preview = [anchor, p];
+        return true;
+      }
+      if (e.kind === "up" && anchor && moving) {
+        ctx.api.send("POST", `/api/world/obstacles/${encodeURIComponent(moving)}/move`, {
+          dx_m: p[0] - anchor[0],
+          dy_m: p[1] - anchor[1],
+        });
+      }
+      anchor = null;
+      moving = null;
+      ctx.mapPointer.preview = [];
+      return true;
+    }
     if (e.kind === "down") {
       if (t === "goal") {
         ctx.api.send("PUT", "/api/world/goal", { x_m: e.x, y_m: e.y });
