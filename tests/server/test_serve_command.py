@@ -1,0 +1,36 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+from server.app import create_app
+from server.cli import main
+from server.settings import load_settings
+from tests.server.conftest import TOKEN
+
+
+def test_serve_refuses_a_public_bind_without_token(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["serve", "--host", "0.0.0.0", "--port", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "needs a token" in err and "--token" in err
+
+
+def test_serve_rejects_an_unknown_map(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["serve", "--map", "atlantis", "--port", "0"]) == 2
+    assert "cluttered" in capsys.readouterr().err  # lists the built-in maps
+
+
+def test_remote_websocket_viewer_needs_the_token(tmp_path: Path) -> None:
+    app = create_app(load_settings({"token": TOKEN, "maps_dir": str(tmp_path)}, {}))
+    with TestClient(app, client=("192.0.2.7", 5000)) as remote:
+        with (
+            pytest.raises(WebSocketDisconnect) as info,
+            remote.websocket_connect("/ws", subprotocols=["nfnav.v1"]) as ws,
+        ):
+            ws.receive_text()
+        assert info.value.code == 1008
+        with remote.websocket_connect(f"/ws?token={TOKEN}", subprotocols=["nfnav.v1"]) as ws:
+            assert ws.receive_json()["type"] == "snapshot"
