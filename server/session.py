@@ -246,8 +246,10 @@ class RobotSession:
         w = max(-r.max_turn_rate_radps, min(r.max_turn_rate_radps, turn_rate_radps))
         self._teleop = Command(v, w, None)
         self._teleop_wall_s = time.monotonic()
-        if self.run_state in ("idle", "finished"):
-            self.run_state = "running"  # driving by hand needs the clock to move
+        if self.run_state != "running":
+            # Driving by hand needs the clock to move (after an e-stop the operator has
+            # chosen teleop again on purpose).
+            self.run_state = "running"
         self.touch()
         return self._teleop
 
@@ -341,11 +343,13 @@ class RobotSession:
                 continue
             k = self.speed_factor
             if k is None:
-                batch_end = time.monotonic() + _MAX_BATCH_WALL_S
+                batch_start = time.monotonic()
+                batch_end = batch_start + _MAX_BATCH_WALL_S
+                cycles = 0
                 while self.run_state == "running" and time.monotonic() < batch_end:
                     self._cycle()
-                now = time.monotonic()
-                self.rate_hz = 0.0
+                    cycles += 1
+                self.rate_hz = cycles / max(1e-6, time.monotonic() - batch_start)
                 await asyncio.sleep(0.001)
                 continue
             self._cycle()
