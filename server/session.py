@@ -34,7 +34,7 @@ from server.errors import InvalidInputError, NotAllowedError
 from server.grid_codec import GridFrame, quantise
 from server.lease import Lease
 from server.settings import Settings
-from server.telemetry import finite_json, pose_json
+from server.telemetry import build_state
 
 __all__ = ["BEHAVIOUR_LOCKS", "RobotSession"]
 
@@ -378,57 +378,6 @@ class RobotSession:
         """The newest state (see :mod:`server.telemetry`), cached per ``seq``."""
         if self._state_cache is not None and self._state_cache[0] == self.seq:
             return self._state_cache[1]
-        snap = self.sim.snapshot()
-        cyc = self.last_cycle
-        cmd = cyc.command if cyc is not None else Command.stop()
-        est = cyc.estimate if cyc is not None else self.loop.estimate
-        yaw_true = snap.pose.heading_rad
-        state: dict[str, object] = {
-            "type": "state",
-            "seq": self.seq,
-            "time_s": snap.time_s,
-            "stamp_unix_s": self.stamp_unix_s,
-            "run_state": self.run_state,
-            "mode": self.mode,
-            "controller": self.controller,
-            "speed": "max" if self.speed_factor is None else self.speed_factor,
-            "pose_true": pose_json(snap.pose),
-            "pose_est": pose_json(est.pose if est is not None else None),
-            "pose_odom": None,  # no odometry-only track is kept yet
-            "covariance": [list(r) for r in est.position_cov_m2] if est is not None else None,
-            # The simulator's ground is flat: true roll and pitch are zero.
-            "attitude_true": {"roll_rad": 0.0, "pitch_rad": 0.0, "yaw_rad": yaw_true},
-            "attitude_est": None
-            if est is None
-            else {"roll_rad": est.roll_rad, "pitch_rad": est.pitch_rad, "yaw_rad": est.yaw_rad},
-            "sonar": {
-                "ranges_m": list(snap.sonar_ranges_m),
-                "origins_xy_m": [list(o) for o in snap.sonar_origins],
-                "headings_rad": list(snap.sonar_headings_rad),
-            },
-            "command": {
-                "speed_mps": cmd.speed_mps,
-                "turn_rate_radps": cmd.turn_rate_radps,
-                "steering_rad": cmd.steering_rad,
-            },
-            "speed_mps": snap.speed_mps,
-            "turn_rate_radps": snap.turn_rate_radps,
-            "steering_rad": snap.steering_rad,
-            "explain": self.navigator.explain(),
-            "loop": {
-                "step_time_us": cyc.step_time_us if cyc is not None else None,
-                "cycle_ms": self.last_cycle_ms,
-                "rate_hz": self.rate_hz,
-            },
-            "footprint_xy_m": [list(p) for p in snap.footprint],
-            "collisions": snap.collisions,
-            "goal_reached": bool(cyc.goal_reached) if cyc is not None else False,
-            "goal_xy_m": None if self.goal is None else [self.goal.x_m, self.goal.y_m],
-            "map_version": self.map_version,
-            "lease": self.lease.as_json(),
-        }
-        clean = finite_json(state)
-        assert isinstance(clean, dict)
-        clean["stamp_unix_s"] = self.stamp_unix_s  # the latency clock keeps its precision
+        clean = build_state(self)
         self._state_cache = (self.seq, clean)
         return clean

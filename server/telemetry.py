@@ -23,10 +23,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
-from core.types import Pose2D
+from core.types import Command, Pose2D
 
-__all__ = ["finite_json", "pose_json"]
+if TYPE_CHECKING:
+    from server.session import RobotSession
+
+__all__ = ["build_state", "finite_json", "pose_json"]
 
 
 def finite_json(value: object, digits: int = 5) -> object:
@@ -50,3 +54,60 @@ def pose_json(pose: Pose2D | None) -> dict[str, float] | None:
     if pose is None:
         return None
     return {"x_m": pose.x_m, "y_m": pose.y_m, "heading_rad": pose.heading_rad}
+
+
+def build_state(session: RobotSession) -> dict[str, object]:
+    """The published state of ``session`` (layout in the module docstring)."""
+    snap = session.sim.snapshot()
+    cyc = session.last_cycle
+    cmd = cyc.command if cyc is not None else Command.stop()
+    est = cyc.estimate if cyc is not None else session.loop.estimate
+    yaw_true = snap.pose.heading_rad
+    state: dict[str, object] = {
+        "type": "state",
+        "seq": session.seq,
+        "time_s": snap.time_s,
+        "stamp_unix_s": session.stamp_unix_s,
+        "run_state": session.run_state,
+        "mode": session.mode,
+        "controller": session.controller,
+        "speed": "max" if session.speed_factor is None else session.speed_factor,
+        "pose_true": pose_json(snap.pose),
+        "pose_est": pose_json(est.pose if est is not None else None),
+        "pose_odom": None,  # no odometry-only track is kept yet
+        "covariance": [list(r) for r in est.position_cov_m2] if est is not None else None,
+        # The simulator's ground is flat: true roll and pitch are zero.
+        "attitude_true": {"roll_rad": 0.0, "pitch_rad": 0.0, "yaw_rad": yaw_true},
+        "attitude_est": None
+        if est is None
+        else {"roll_rad": est.roll_rad, "pitch_rad": est.pitch_rad, "yaw_rad": est.yaw_rad},
+        "sonar": {
+            "ranges_m": list(snap.sonar_ranges_m),
+            "origins_xy_m": [list(o) for o in snap.sonar_origins],
+            "headings_rad": list(snap.sonar_headings_rad),
+        },
+        "command": {
+            "speed_mps": cmd.speed_mps,
+            "turn_rate_radps": cmd.turn_rate_radps,
+            "steering_rad": cmd.steering_rad,
+        },
+        "speed_mps": snap.speed_mps,
+        "turn_rate_radps": snap.turn_rate_radps,
+        "steering_rad": snap.steering_rad,
+        "explain": session.navigator.explain(),
+        "loop": {
+            "step_time_us": cyc.step_time_us if cyc is not None else None,
+            "cycle_ms": session.last_cycle_ms,
+            "rate_hz": session.rate_hz,
+        },
+        "footprint_xy_m": [list(p) for p in snap.footprint],
+        "collisions": snap.collisions,
+        "goal_reached": bool(cyc.goal_reached) if cyc is not None else False,
+        "goal_xy_m": None if session.goal is None else [session.goal.x_m, session.goal.y_m],
+        "map_version": session.map_version,
+        "lease": session.lease.as_json(),
+    }
+    clean = finite_json(state)
+    assert isinstance(clean, dict)
+    clean["stamp_unix_s"] = session.stamp_unix_s  # the latency clock keeps its precision
+    return clean
