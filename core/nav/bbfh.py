@@ -16,6 +16,7 @@ from pathlib import Path
 from core.maps.model import Map
 from core.nav.behaviours import (
     GOAL_SEEKING,
+    MODE_BY_NAME,
     MODE_NAMES,
     OBSTACLE_AVOIDANCE,
     WALL_FOLLOWING_LEFT,
@@ -31,7 +32,7 @@ from core.nav.params import BBFHParams, load_bbfh_params
 from core.nav.sectors import ZERO_FORCES, SectorForceCalculator, SectorForces
 from core.nav.sonar_grid import SonarGridUpdater, SonarRing
 from core.robots import RobotSpec
-from core.types import Command, Observation
+from core.types import Command, Observation, Pose2D
 
 
 class BBFHNavigator:
@@ -61,6 +62,7 @@ class BBFHNavigator:
     # -- Navigator interface -------------------------------------------------------------
     def reset(self, world_map: Map | None = None) -> None:
         self._goal_reached = False
+        self._locked_mode: int | None = None
         self.sonar_grid.reset()
         self.escape.reset()
         self.planner.reset()
@@ -80,6 +82,25 @@ class BBFHNavigator:
     @property
     def goal_reached(self) -> bool:
         return self._goal_reached
+
+    def lock_behaviour(self, name: str | None) -> None:
+        """Run one behaviour alone (as the thesis's figs 3.13-3.16 test them), or ``None``.
+
+        While locked the arbiter's choice, the escape manoeuvre and the planner are
+        bypassed; the grid and sector forces keep updating.
+        """
+        if name is None:
+            self._locked_mode = None
+            return
+        if name not in MODE_BY_NAME:
+            raise ValueError(
+                f"unknown behaviour {name!r}: choose one of {', '.join(sorted(MODE_BY_NAME))}"
+            )
+        self._locked_mode = MODE_BY_NAME[name]
+
+    @property
+    def locked_behaviour(self) -> str | None:
+        return None if self._locked_mode is None else MODE_NAMES[self._locked_mode]
 
     def step(self, observation: Observation) -> Command:
         try:
@@ -101,6 +122,7 @@ class BBFHNavigator:
             "forces": self._forces.as_dict(),
             "mode": MODE_NAMES.get(self._mode, str(self._mode)),
             "mode_value": self._mode,
+            "locked_behaviour": self.locked_behaviour,
             "arbiter_output": self._arbiter_raw,
             "arbiter_firing": firing,
             "behaviour": {
@@ -148,6 +170,8 @@ class BBFHNavigator:
         if self._goal_reached:
             self._speed_factor = 0.0
             return Command.stop()
+        if self._locked_mode is not None:
+            return self._locked_step(forces, gx, gy, pose)
         self.escape.update(
             obs.time_s,
             pose.x_m,
@@ -190,6 +214,23 @@ class BBFHNavigator:
         self._turn_deg = wrap_deg(turn)
         steering = self.behaviours.steer(self._turn_deg, self.params.max_steering_deg)
         return self._finish(steering, speed, reverse_drive)
+
+    def _locked_step(self, forces: SectorForces, gx: float, gy: float, pose: Pose2D) -> Command:
+        assert self._locked_mode is not None
+        bearing = math.atan2(gy - pose.y_m, gx - pose.x_m)
+        herr = wrap_deg(math.degrees(pose.heading_rad - bearing))
+        self._heading_error_deg = herr
+        self._mode = self._locked_mode
+        self._arbiter_raw = float(self._locked_mode)
+        if self._mode == GOAL_SEEKING:
+            out = self.behaviours.goal_seek(herr)
+        elif self._mode == OBSTACLE_AVOIDANCE:
+            out = self.behaviours.avoid_toward(forces, self._avoidance_side(forces, herr))
+        else:
+            out = self.behaviours.follow_wall(forces, left=self._mode == WALL_FOLLOWING_LEFT)
+        self._turn_deg = wrap_deg(out.turn_deg)
+        steering = self.behaviours.steer(self._turn_deg, self.params.max_steering_deg)
+        return self._finish(steering, out.speed_factor, False)
 
     def _target(
         self,

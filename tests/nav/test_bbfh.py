@@ -147,3 +147,23 @@ def test_unknown_parameter_key_is_a_clear_error(tmp_path):
     p.write_text(json.dumps(data))
     with pytest.raises(ValueError, match="unknown keys \\['cel_m'\\]"):
         load_bbfh_params(p)
+
+
+def test_a_locked_behaviour_runs_alone(nav):
+    # A wall on the left, goal ahead: the arbiter would seek the goal; locked to
+    # wall following on the left, the robot turns toward the wall it follows from afar.
+    ranges = [5.0] * 16
+    ranges[0] = 2.5
+    nav.lock_behaviour("wall_following_left")
+    cmd = nav.step(obs(Pose2D(0.0, 0.0, 0.0), ranges))
+    ex = nav.explain()
+    assert ex["mode"] == "wall_following_left" and ex["locked_behaviour"] == "wall_following_left"
+    assert cmd.turn_rate_radps > 0.0
+    nav.lock_behaviour("obstacle_avoidance")
+    nav.step(obs(Pose2D(0.0, 0.0, 0.0), ranges, t=0.1))
+    assert nav.explain()["mode"] == "obstacle_avoidance"
+    nav.lock_behaviour(None)
+    nav.step(obs(Pose2D(0.0, 0.0, 0.0), [5.0] * 16, t=0.2))
+    assert nav.explain()["mode"] == "goal_seeking" and nav.explain()["locked_behaviour"] is None
+    with pytest.raises(ValueError, match="unknown behaviour 'dance'"):
+        nav.lock_behaviour("dance")

@@ -14,6 +14,13 @@ from tests.server.test_run import wait_for
 def test_modes_offered_and_locks_refused_clearly(client: TestClient) -> None:
     r = client.get("/api/mode").json()
     assert r["mode"] == "stop" and {"stop", "auto", "teleop"} <= set(r["modes"])
+    # BBFH runs any one behaviour alone ...
+    r = client.put("/api/mode", json={"mode": "lock:wall_following_left"}, headers=AUTH)
+    assert r.status_code == 200 and r.json()["mode"] == "lock:wall_following_left"
+    assert client.put("/api/mode", json={"mode": "stop"}, headers=AUTH).status_code == 200
+    # ... a controller without behaviours refuses with a message saying what to use.
+    r = client.put("/api/controller", json={"name": "vfh"}, headers=AUTH)
+    assert r.status_code == 200
     r = client.put("/api/mode", json={"mode": "lock:wall_following_left"}, headers=AUTH)
     assert r.status_code == 409
     assert "cannot lock" in r.json()["detail"] and "auto" in r.json()["detail"]
