@@ -18,6 +18,7 @@ see a third-party exception.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import socket
 import time
@@ -86,13 +87,19 @@ class Transport:
         if port is None:
             return
         sock = getattr(port, "_socket", None)
+        if isinstance(sock, socket.socket):
+            # pyserial's socket close() sleeps 0.3 s ("for quick reconnects") and skips
+            # close() when shutdown() fails on a reset link: close the socket here instead.
+            with contextlib.suppress(OSError):
+                sock.shutdown(socket.SHUT_RDWR)
+            sock.close()
+            port._socket = None
+            port.is_open = False
+            return
         try:
             port.close()
         except (serial.SerialException, OSError) as exc:  # closing a dead link is fine
             _log.debug("closing %s: %s", self.url, exc)
-        if isinstance(sock, socket.socket):
-            # pyserial skips close() when shutdown() fails (a peer that reset the link).
-            sock.close()
 
     @property
     def is_open(self) -> bool:
@@ -129,7 +136,7 @@ class Transport:
         except serial.SerialException as exc:
             # pyserial reports the peer closing a socket or a pty as a SerialException.
             raise LinkLostError(f"{self.url}: {exc}") from exc
-        except (OSError, TypeError, AttributeError) as exc:
+        except (OSError, TypeError, AttributeError, ValueError) as exc:
             # A port closed by another thread mid-read surfaces as one of these.
             raise LinkLostError(f"{self.url}: read failed ({exc})") from exc
         return bytes(data)
@@ -144,7 +151,7 @@ class Transport:
             raise TransportError(
                 f"{self.url}: write timed out after {self._write_timeout_s} s"
             ) from exc
-        except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+        except (serial.SerialException, OSError, TypeError, AttributeError, ValueError) as exc:
             raise LinkLostError(f"{self.url}: write failed ({exc})") from exc
         return time.monotonic()
 

@@ -39,7 +39,7 @@ static void wifiLine(char *line);
 static const unsigned long HOST_BAUD = 115200UL;
 static const unsigned char PROTOCOL_VERSION = 1;
 static const char FIRMWARE[] = "nfhub-uno-1";
-static const unsigned char MAX_LINE = 128;
+static const unsigned char MAX_LINE = 160;
 static const float GRAVITY_MPS2 = 9.80665f;
 static const float ACCEL_MPS2_PER_LSB = GRAVITY_MPS2 / 16384.0f;  // +-2 g range
 static const float GYRO_RADPS_PER_LSB = (250.0f / 32768.0f) * (PI / 180.0f);  // +-250 dps

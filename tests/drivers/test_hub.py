@@ -71,6 +71,8 @@ def test_decode_errors_are_typed() -> None:
         encode_message(RssiSample(0, "bad id", -40.0))
     with pytest.raises(EncodeError):
         encode_message(ImuSample(0, (math.nan, 0, 0), (0, 0, 0), (0, 0, 0)))
+    widest = (-1.23457e-195,) * 3
+    assert len(encode_message(ImuSample(0xFFFFFFFF, widest, widest, widest))) <= 160
 
 
 finite = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False).map(lambda x: float(f"{x:.6g}"))

@@ -127,6 +127,8 @@ def test_pulled_link_stops_within_500_ms_reconnects_and_resumes_only_on_command(
         status = client.status
         assert status.reconnects == 1 and status.stopped  # still stopped after reconnecting
         assert client.send(Command(0.3, 0.0)) is False
+        # The body coasts to rest at its own deceleration once the wheels are stopped.
+        wait_for(lambda: abs(server.device.simulator.speed_mps) < 1e-4, 1.5)
         x0 = server.device.true_pose.x_m
         time.sleep(0.4)
         assert server.device.true_pose.x_m == pytest.approx(x0, abs=1e-3)

@@ -64,7 +64,7 @@ __all__ = [
 ]
 
 PROTOCOL_VERSION = 1
-MAX_LINE_BYTES = 128
+MAX_LINE_BYTES = 160
 _AP_ID = re.compile(r"[A-Za-z0-9_\-:.]{1,32}")
 _T_MS_MAX = 0xFFFFFFFF
 
