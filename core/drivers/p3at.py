@@ -12,14 +12,19 @@ reconnects with back-off. The caller's thread only ever writes (``send``/``stop`
 copies the newest state (``read``): nothing it calls waits for the robot.
 
 Safety: the client is *stopped* after :meth:`stop`, :meth:`e_stop`, a broken link or no
-SIP for ``sip_timeout_s``; ``status.stop_reason`` says why. While stopped no motion
-command goes out (``send`` returns ``False``). A reconnect does not lift the stop: only
-:meth:`resume` does. E-stop writes E_STOP at once, whatever the state.
+SIP for ``sip_timeout_s``; ``status.stop_reason`` says why. On a SIP timeout the client
+also sends E_STOP (the robot may still hear what it no longer answers) before dropping
+the link. While stopped no motion command goes out (``send`` returns ``False``). A
+reconnect does not lift the stop: only :meth:`resume` does. E-stop writes E_STOP at once,
+whatever the state. Optional on serial ports: a HOSTBAUD switch after CONFIG and
+handshake retries at other rates (``P3ATConfig.switch_baud`` / ``baud_fallbacks``).
 
 Simulator quirks (section 9) that this client tolerates by design: the SIP type is always
 0x32 (motion is read from the wheel speeds, not the type), every SIP carries all sixteen
 sonar readings, SIPs flow before ENABLE, the temperature field reads -127, and no end of
-stream follows CLOSE (close never waits for one).
+stream follows CLOSE (close never waits for one). The simulator's watchdog never stops
+the robot, so the client never relies on a watchdog: every stop it decides is an explicit
+STOP or E_STOP.
 """
 
 from __future__ import annotations
