@@ -3,7 +3,8 @@
 ``create_app(settings)`` builds one robot session (simulator backend, navigator from
 ``core.nav.registry``, control loop) and starts its run-loop task with the app's lifespan.
 Errors of :mod:`server.errors` become ``{"type": "error", "detail": ...}`` with their
-status code. The built web client (``web/dist``), when present, is served at ``/``.
+status code. With ``settings.viser`` the 3D view (:mod:`server.viser_view`) runs for the
+app's lifetime too. The built web client (``web/dist``), when present, is served at ``/``.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from server.errors import ControlDenied, SessionError
 from server.maps_store import MapStore
 from server.session import RobotSession
 from server.settings import Settings, SettingsError
+from server.viser_view import ViewParams, ViserView
 from server.ws import router as ws_router
 
 __all__ = ["build_openapi", "create_app", "default_web_dir", "resolve_map_spec"]
@@ -69,13 +71,18 @@ def create_app(settings: Settings) -> FastAPI:
     if robot_name not in robot_names():
         raise SettingsError(f"robot {robot_name!r}: choose one of {', '.join(robot_names())}")
     session = RobotSession(settings, world_map, load_robot(robot_name))
+    view = ViserView(session, ViewParams(port=settings.viser_port)) if settings.viser else None
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         session.ensure_task()
+        if view is not None:
+            view.start()
         try:
             yield
         finally:
+            if view is not None:
+                await view.close()
             await session.close()
 
     app = FastAPI(
@@ -86,6 +93,7 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.state.settings = settings
     app.state.session = session
+    app.state.viser = view
     app.state.store = MapStore(default_maps_dir(), settings.maps_dir)
 
     @app.exception_handler(SessionError)

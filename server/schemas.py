@@ -217,3 +217,4 @@ class SessionOut(_Model):
     control_period_s: float
     ws_rate_hz: float
     token_required_for_control: bool
+    viser_url: str | None = None  # the 3D view, or null when it is off

@@ -8,6 +8,9 @@ Safety rules enforced here (a :class:`SettingsError` says what to change):
 - binding to a non-loopback address needs an explicit token (``--token`` or
   ``NFNAV_TOKEN``): a generated token printed on a shared machine's console is not enough;
 - ``speed`` is ``1`` (real time), a positive factor ``k`` or ``max`` (as fast as possible).
+
+``viser`` (off unless asked; ``nfnav serve`` asks) runs the 3D view on loopback at
+``viser_port`` (8080, or the next free port; 0 for any free port).
 """
 
 from __future__ import annotations
@@ -74,6 +77,8 @@ class Settings:
     seed: int = 0
     noise: str = "none"
     localiser: bool = False
+    viser: bool = False
+    viser_port: int = 8080
     maps_dir: Path | None = None
     web_dir: Path | None = None
     extra: Mapping[str, str] = field(default_factory=dict)
@@ -83,7 +88,7 @@ class Settings:
         return "max" if self.speed_factor is None else f"{self.speed_factor:g}"
 
 
-def _on_off(value: object | None) -> bool:
+def _on_off(value: object | None, name: str = "localiser") -> bool:
     if value is None or isinstance(value, bool):
         return bool(value)
     text = str(value).strip().lower()
@@ -91,7 +96,7 @@ def _on_off(value: object | None) -> bool:
         return True
     if text in ("off", "0", "false", "no", ""):
         return False
-    raise SettingsError(f"localiser {value!r}: give on or off")
+    raise SettingsError(f"{name} {value!r}: give on or off")
 
 
 def _pick(flags: Mapping[str, object], env: Mapping[str, str], key: str) -> object | None:
@@ -128,6 +133,12 @@ def load_settings(
             )
         token, generated = secrets.token_urlsafe(18), True
     speed = parse_speed(str(_pick(flags, env, "speed") or "1"))
+    try:
+        viser_port = int(str(_pick(flags, env, "viser_port") or 8080))
+    except ValueError:
+        raise SettingsError("viser_port: give a whole number between 0 and 65535") from None
+    if not 0 <= viser_port <= 65535:
+        raise SettingsError(f"viser_port {viser_port}: give a whole number between 0 and 65535")
     maps_dir_raw = _pick(flags, env, "maps_dir")
     web_dir_raw = _pick(flags, env, "web_dir")
     try:
@@ -150,6 +161,8 @@ def load_settings(
         seed=int(str(_pick(flags, env, "seed") or 0)),
         noise=str(_pick(flags, env, "noise") or "none"),
         localiser=_on_off(_pick(flags, env, "localiser")),
+        viser=_on_off(_pick(flags, env, "viser"), "viser"),
+        viser_port=viser_port,
         maps_dir=Path(str(maps_dir_raw)) if maps_dir_raw else None,
         web_dir=Path(str(web_dir_raw)) if web_dir_raw else None,
     )

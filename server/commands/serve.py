@@ -2,10 +2,12 @@
 
     nfnav serve [--host 127.0.0.1] [--port 8000] [--map FILE|NAME] [--backend sim]
                 [--token T] [--speed 1|k|max] [--maps-dir DIR] [--seed N] [--noise SPEC]
+                [--viser-port P | --no-3d]
 
 Every flag has an ``NFNAV_*`` environment twin (``NFNAV_PORT``, ``NFNAV_TOKEN``, ...); a
 flag wins. Without a token one is generated and printed; a non-loopback ``--host`` needs
-an explicit token.
+an explicit token. The 3D view (viser) runs on loopback at ``--viser-port`` (8080 or the
+next free port; 0: any free port) unless ``--no-3d`` (or ``NFNAV_VISER=off``).
 """
 
 from __future__ import annotations
@@ -33,6 +35,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument(
         "--localiser", help="on: the navigator drives on the fusion localiser's estimate"
     )
+    p.add_argument(
+        "--viser-port", dest="viser_port", type=int, help="3D view port (default 8080 or free)"
+    )
+    p.add_argument("--no-3d", dest="no_3d", action="store_true", help="no 3D view")
     p.set_defaults(func=_serve)
 
 
@@ -57,10 +63,13 @@ def _serve(args: argparse.Namespace) -> int:
             "seed",
             "noise",
             "localiser",
+            "viser_port",
         )
     }
+    flags["viser"] = "off" if args.no_3d else None
     try:
-        settings = load_settings(flags, os.environ)
+        # The console shows the 3D view unless told not to (tests and benches opt in).
+        settings = load_settings(flags, {"NFNAV_VISER": "on", **os.environ})
         app = create_app(settings)
     except (SettingsError, ValueError) as exc:
         print(f"nfnav: error: {exc}", file=sys.stderr)
@@ -70,6 +79,8 @@ def _serve(args: argparse.Namespace) -> int:
     print(f"nfnav console: {url}?token={settings.token}", flush=True)
     print(f"control token: {settings.token}" + (" (generated)" if settings.token_generated else ""))
     print(f"map {app.state.session.map.name}, speed {settings.speed_label}", flush=True)
+    if settings.viser:
+        print("3D view: served beside the console (its address: GET /api/session)", flush=True)
     uvicorn.run(
         app, host=settings.host, port=settings.port, log_level="warning", ws="websockets-sansio"
     )

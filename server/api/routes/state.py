@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
 import server
@@ -59,8 +59,11 @@ async def get_trajectory(session: SessionDep) -> TrajectoryOut:
 
 
 @router.get("/session")
-async def get_session_info(session: SessionDep, settings: SettingsDep) -> SessionOut:
+async def get_session_info(
+    request: Request, session: SessionDep, settings: SettingsDep
+) -> SessionOut:
     k = session.speed_factor
+    view = getattr(request.app.state, "viser", None)
     return SessionOut(
         backend=settings.backend,
         connected=True,
@@ -74,4 +77,5 @@ async def get_session_info(session: SessionDep, settings: SettingsDep) -> Sessio
         control_period_s=settings.control_period_s,
         ws_rate_hz=settings.ws_rate_hz,
         token_required_for_control=True,
+        viser_url=None if view is None else view.url,
     )

@@ -180,6 +180,7 @@ export interface SessionOut {
   control_period_s: number;
   ws_rate_hz: number;
   token_required_for_control: boolean;
+  viser_url?: string | null;
 }
 
 export interface SnapshotMsg {
