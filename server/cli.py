@@ -29,6 +29,7 @@ from core.maps.scenarios import load_real_scenarios
 from core.nav.registry import controller_names, make_navigator
 from core.robots import load_robot, robot_names
 from core.sim import SimConfig, parse_noise
+from core.types import Pose2D
 from server.commands import COMMAND_MODULES
 
 DEFAULT_MAP = "cluttered"
@@ -141,6 +142,10 @@ def _controller(name: str) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    if args.backend == "p3at":
+        return _run_on_p3at(args)
+    if args.backend != "sim":
+        raise UsageError(f"--backend {args.backend!r}: choose sim or p3at")
     world_map = resolve_map(args.map, _parse_size(args.size), args.resolution)
     start = resolve_start(world_map, args.start)
     goal = resolve_goal(world_map, args.goal, start)
@@ -183,6 +188,78 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.plot:
             print(f"plot: {args.plot}")
     return 0 if res.success else 1
+
+
+def _run_on_p3at(args: argparse.Namespace) -> int:
+    """``run --backend p3at --port URL``: the same navigator on a real or emulated P3-AT."""
+    from core.drivers.backend import P3ATRobot
+    from core.drivers.errors import DriverError
+    from core.robot_loop import run_on_robot
+
+    if not args.port:
+        raise UsageError(
+            "--backend p3at needs --port URL: a device (/dev/ttyUSB0) or "
+            "socket://127.0.0.1:8101 (nfnav emulate p3at --tcp 8101, MobileSim, AMRISim)"
+        )
+    world_map = resolve_map(args.map, _parse_size(args.size), args.resolution)
+    start = resolve_start(world_map, args.start)
+    goal = resolve_goal(world_map, args.goal, start)
+    _controller(args.controller)
+    if args.max_time <= 0:
+        raise UsageError(f"--max-time {args.max_time}: must be > 0 seconds")
+    robot_spec = load_robot("p3at")
+    nav = make_navigator(args.controller, robot_spec)
+    try:
+        robot = P3ATRobot.connect(args.port)
+    except (DriverError, OSError) as exc:
+        print(f"nfnav: cannot connect to the P3-AT at {args.port}: {exc}", file=sys.stderr)
+        return 1
+    try:
+        res = run_on_robot(
+            robot,
+            robot_spec,
+            nav,
+            Pose2D(start.x_m, start.y_m, start.heading_rad),
+            (goal.x_m, goal.y_m),
+            args.max_time,
+        )
+    finally:
+        robot.close()
+    out = {
+        "success": res.success,
+        "collisions": res.stalls,
+        "time_s": round(res.time_s, 3),
+        "path_length_m": round(res.path_length_m, 3),
+        "final_distance_m": round(res.final_distance_m, 3),
+        "steps": res.steps,
+        "steer_variation_rad": round(res.steer_variation_rad, 4),
+        "control_power": round(res.control_power, 4),
+        "step_time_us": {k: round(v, 1) for k, v in res.step_time_us.items()},
+        "controller": nav.name,
+        "robot": "p3at",
+        "map": world_map.name,
+        "seed": args.seed,
+        "escapes": _escapes(nav.explain()),
+        "backend": "p3at",
+        "port": args.port,
+        "stop_reason": res.stop_reason,
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        status = "reached the goal" if res.success else "did NOT reach the goal"
+        print(
+            f"{nav.name} on the P3-AT at {args.port}: {status} ({res.stop_reason})\n"
+            f"  time {res.time_s:.1f} s, {res.steps} steps, odometry path "
+            f"{res.path_length_m:.2f} m, final distance {res.final_distance_m:.2f} m, "
+            f"stalls {res.stalls}"
+        )
+    return 0 if res.success else 1
+
+
+def _escapes(explain: dict[str, object]) -> int:
+    escape = explain.get("escape")
+    return int(escape.get("count", 0)) if isinstance(escape, dict) else 0
 
 
 def _print_run(res: EpisodeResult) -> None:
@@ -344,6 +421,10 @@ def build_parser() -> argparse.ArgumentParser:
         default="none",
         help="sonar noise: none, thesis, or SPEC (mult:0.5,dropout:0.02,...)",
     )
+    run.add_argument(
+        "--backend", default="sim", help="sim (the pymunk simulator) or p3at (a real robot)"
+    )
+    run.add_argument("--port", help="with --backend p3at: a serial device or socket://host:port")
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--max-time", type=float, default=300.0, help="simulated seconds")
     run.add_argument("--plot", help="write the trajectory to this PNG")
