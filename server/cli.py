@@ -3,8 +3,9 @@
     nfnav run   --map FILE [--start NAME|x,y,deg] [--goal NAME|x,y] [--robot p3at|car]
                 [--controller bbfh] [--noise none|thesis|SPEC] [--seed N] [--max-time S]
                 [--plot PNG] [--json] [--size WxH | --resolution M] [--pose truth|estimate]
-    nfnav bench --maps DIR_OR_FILES... [--robots ...] [--controllers ...] [--noise ...]
-                [--seeds N] [--workers N] [--max-time S] [--json]
+    nfnav bench [--maps DIR_OR_FILES...] [--worlds barn:DIR] [--robots ...]
+                [--controllers ...] [--noise ...] [--seeds N] [--workers N | --ray ADDRESS]
+                [--max-time S] [--report DIR] [--json]
     nfnav bench --profile [--map FILE] [--json]
 
 Exit status: 0 on success (for ``run``: the goal was reached), 1 when a run failed, 2 on
@@ -22,8 +23,18 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
+from core.bench.barn import BarnWorld, barn_table, default_barn_dir, load_barn
 from core.bench.episode import EpisodeConfig, EpisodeResult, PoseSource, run_episode
-from core.bench.runner import default_maps_dir, make_jobs, profile, run_jobs, summarise
+from core.bench.ray_backend import ray_available
+from core.bench.runner import (
+    attach_references,
+    default_maps_dir,
+    make_barn_jobs,
+    make_jobs,
+    profile,
+    run_jobs,
+    summarise,
+)
 from core.maps import Goal, Map, StartPose, load_map
 from core.maps.scenarios import load_real_scenarios
 from core.nav.registry import controller_names, make_navigator
@@ -322,9 +333,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 f"factor {prof['real_time_factor']}x"
             )
         return 0
-    if not args.maps:
-        raise UsageError("nfnav bench needs --maps DIR_OR_FILES... (or --profile)")
-    maps = _collect_maps(args.maps)
+    if not args.maps and not args.worlds:
+        raise UsageError(
+            "nfnav bench needs --maps DIR_OR_FILES... or --worlds barn:DIR (or --profile)"
+        )
+    maps = _collect_maps(args.maps) if args.maps else []
+    worlds = _barn_worlds(args.worlds)
     robots = _split(args.robots, ["p3at"])
     controllers = _split(args.controllers, ["bbfh"])
     noises = _split(args.noise, ["none"])
@@ -336,24 +350,64 @@ def cmd_bench(args: argparse.Namespace) -> int:
         _noise(n)
     if args.seeds < 1:
         raise UsageError(f"--seeds {args.seeds}: must be at least 1")
+    if args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be at least 1")
+    if args.ray is not None and not ray_available():
+        raise UsageError("--ray needs Ray installed: pip install '.[cluster]'")
     jobs = make_jobs(maps, robots, controllers, noises, args.seeds, args.max_time)
-    results = _run_with_progress(jobs, args.workers, show=not args.json and sys.stderr.isatty())
+    jobs += make_barn_jobs(worlds, robots, controllers, noises, args.seeds)
+    if args.clearance_every < 1:
+        raise UsageError(f"--clearance-every {args.clearance_every}: must be at least 1")
+    jobs = [replace(j, clearance_every=args.clearance_every) for j in attach_references(jobs)]
+    show = not args.json and sys.stderr.isatty()
+    results = _run_with_progress(jobs, args.workers, show, args.ray)
     summary = summarise(results)
+    barn_rows = barn_table(worlds, results) if worlds else []
+    if args.report:
+        from core.bench.report import write_report
+
+        out = write_report(Path(args.report), results, summary, worlds, workers=args.workers)
+        if not args.json:
+            print(f"report: {out}", file=sys.stderr)
     if args.json:
-        print(json.dumps({"runs": [r.to_json() for r in results], "summary": summary}))
+        doc: dict[str, object] = {"runs": [r.to_json() for r in results], "summary": summary}
+        if worlds:
+            doc["barn"] = barn_rows
+        print(json.dumps(doc))
     else:
         _print_table(results, summary)
     return 0
 
 
-def _run_with_progress(jobs: list, workers: int, show: bool) -> list[EpisodeResult]:  # type: ignore[type-arg]
+def _barn_worlds(specs: Sequence[str] | None) -> list[BarnWorld]:
+    worlds: list[BarnWorld] = []
+    for spec in _split(specs, []):
+        kind, _, folder = spec.partition(":")
+        if kind != "barn":
+            raise UsageError(f"--worlds {spec!r}: expected barn:DIR (or barn for the shared data)")
+        root = Path(folder) if folder else default_barn_dir()
+        try:
+            worlds.extend(load_barn(root))
+        except (FileNotFoundError, ValueError, KeyError) as exc:
+            raise UsageError(f"--worlds {spec!r}: {exc}") from None
+    return worlds
+
+
+def _run_with_progress(
+    jobs: list,  # type: ignore[type-arg]
+    workers: int,
+    show: bool,
+    ray_address: str | None = None,
+) -> list[EpisodeResult]:
     if not show:
-        return run_jobs(jobs, workers)
+        return run_jobs(jobs, workers, ray_address=ray_address)
     from rich.progress import Progress
 
     with Progress(transient=True) as bar:
         task = bar.add_task("episodes", total=len(jobs))
-        return run_jobs(jobs, workers, progress=lambda _r: bar.advance(task))
+        return run_jobs(
+            jobs, workers, progress=lambda _r: bar.advance(task), ray_address=ray_address
+        )
 
 
 def _print_table(results: list[EpisodeResult], summary: dict[str, object]) -> None:
@@ -445,6 +499,20 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seeds", type=int, default=1)
     bench.add_argument("--workers", type=int, default=1, help="processes to use")
     bench.add_argument("--max-time", type=float, default=300.0)
+    bench.add_argument(
+        "--worlds", nargs="+", help="benchmark worlds: barn:DIR (barn alone: the shared sample)"
+    )
+    bench.add_argument(
+        "--ray", metavar="ADDRESS", help="run episodes as Ray tasks: auto, or a cluster address"
+    )
+    bench.add_argument("--report", metavar="DIR", help="write a Markdown report with plots here")
+    bench.add_argument(
+        "--clearance-every",
+        type=int,
+        default=5,
+        metavar="K",
+        help="sample the footprint clearance every K steps (and at every contact)",
+    )
     bench.add_argument(
         "--profile", action="store_true", help="measure step time and real-time factor"
     )

@@ -16,12 +16,23 @@ Metrics (JSON keys of ``nfnav run --json``):
 - ``pose_rmse_m`` and ``heading_rmse_deg``: RMS over the control cycles of the distance between
   the pose the navigator saw and the true pose at that moment, and of the wrapped heading
   difference. Always present: exactly 0 when the navigator drives on the truth.
+- ``min_clearance_m``: the smallest footprint-to-obstacle distance seen over the run
+  (:meth:`core.sim.Simulator.clearance_m`, 0 while touching), sampled at the start, after
+  every ``clearance_every`` steps and at every step in contact (a query costs about 160 us,
+  some 60 % of a P3-AT step on BARN, hence the option);
+- ``spl``: success weighted by path length, ``success * L / max(path, L)`` with ``L`` the
+  reference (shortest) path length; ``null`` unless the caller supplies ``L``;
+- ``barn_score``: BARN's per-run score (:mod:`core.bench.barn`), only in BARN runs.
+
+``end_within_m`` and ``end_on_collision`` (for protocols such as BARN's) end the episode as
+soon as the true distance to the goal is within that radius (a success, whatever the
+navigator thinks) or at the first contact.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -44,6 +55,9 @@ class EpisodeConfig:
     success_radius_m: float = 0.5
     record: bool = False
     record_explain: bool = False
+    end_within_m: float | None = None
+    end_on_collision: bool = False
+    clearance_every: int = 1
 
 
 @dataclass(slots=True)
@@ -85,9 +99,12 @@ class EpisodeResult:
     pose: PoseSource = "truth"
     pose_rmse_m: float = 0.0
     heading_rmse_deg: float = 0.0
+    min_clearance_m: float = math.inf
+    spl: float | None = None
+    barn_score: float | None = None
 
     def to_json(self) -> dict[str, object]:
-        return {
+        out: dict[str, object] = {
             "success": self.success,
             "collisions": self.collisions,
             "time_s": round(self.time_s, 3),
@@ -108,7 +125,21 @@ class EpisodeResult:
             "pose": self.pose,
             "pose_rmse_m": round(self.pose_rmse_m, 4),
             "heading_rmse_deg": round(self.heading_rmse_deg, 4),
+            "min_clearance_m": (
+                round(self.min_clearance_m, 4) if math.isfinite(self.min_clearance_m) else None
+            ),
+            "spl": None if self.spl is None else round(self.spl, 4),
         }
+        if self.barn_score is not None:
+            out["barn_score"] = round(self.barn_score, 4)
+        return out
+
+    def with_reference(self, reference_m: float | None) -> EpisodeResult:
+        """This result with ``spl`` set from a reference path length (m), or left ``None``."""
+        if reference_m is None:
+            return self
+        spl = reference_m / max(self.path_length_m, reference_m) if self.success else 0.0
+        return replace(self, spl=spl)
 
 
 def steering_measure(command: Command, robot: RobotSpec) -> tuple[float, float]:
@@ -164,6 +195,9 @@ def run_episode(
     last_steer: float | None = None
     prev = sim.pose
     steps = 0
+    every = max(1, cfg.clearance_every)
+    min_clear = sim.clearance_m()
+    ended_within = False
     for _ in range(math.ceil(cfg.max_time_s / cfg.control_period_s)):
         # A cycle that finds the goal reached sends nothing: the episode ends there.
         cycle = loop.cycle(act=False)
@@ -186,6 +220,9 @@ def run_episode(
         pose = sim.pose
         path += math.hypot(pose.x_m - prev.x_m, pose.y_m - prev.y_m)
         prev = pose
+        # A contact always samples (clearance 0), so sparse sampling never hides a collision.
+        if steps % every == 0 or sim.in_contact:
+            min_clear = min(min_clear, sim.clearance_m())
         if trace is not None:
             trace.time_s.append(sim.time_s)
             trace.x_m.append(pose.x_m)
@@ -198,13 +235,20 @@ def run_episode(
             trace.power.append(power)
             if cfg.record_explain:
                 trace.mode.append(str(navigator.explain().get("mode", "")))
+        if cfg.end_on_collision and sim.collisions > 0:
+            break
+        if cfg.end_within_m is not None and (
+            pose.distance_to(goal.x_m, goal.y_m) <= cfg.end_within_m
+        ):
+            ended_within = True
+            break
     final = sim.pose.distance_to(goal.x_m, goal.y_m)
     times: FloatArray = np.asarray(step_times) if step_times else np.zeros(1)
     explain = navigator.explain()
     escape = explain.get("escape")
     escapes = int(escape.get("count", 0)) if isinstance(escape, dict) else 0
     return EpisodeResult(
-        success=bool(navigator.goal_reached and final <= cfg.success_radius_m),
+        success=bool((ended_within or navigator.goal_reached) and final <= cfg.success_radius_m),
         collisions=sim.collisions,
         time_s=sim.time_s,
         path_length_m=path,
@@ -228,4 +272,5 @@ def run_episode(
         pose=pose_source,
         pose_rmse_m=math.sqrt(sq_pos / max(n_cycles, 1)),
         heading_rmse_deg=math.degrees(math.sqrt(sq_heading / max(n_cycles, 1))),
+        min_clearance_m=min_clear,
     )

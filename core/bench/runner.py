@@ -1,7 +1,14 @@
 """Benchmark sweeps: every scenario of every map x robots x noise models x seeds.
 
-Jobs are plain picklable tuples so a process pool can run them; results come back in
-job order, so a sweep is reproducible whatever the number of workers.
+Jobs are plain picklable tuples so a process pool (or a Ray cluster, :func:`run_jobs` with
+``ray_address``) can run them; results come back in job order, and each episode depends only
+on its job, so a sweep is reproducible whatever the number of workers or where it ran.
+
+A job may carry its episode protocol (``config``, e.g. BARN's), the reference path length
+for SPL (``reference_m``, from :func:`attach_references`: A* on the map, once per map, start,
+goal and robot) and BARN's optimal time (``optimal_time_s``) for the BARN score.
+The minimum clearance is sampled every ``clearance_every`` steps (5 by default: every step
+adds about 60 % to a sweep's time; contacts are always sampled).
 """
 
 from __future__ import annotations
@@ -11,11 +18,13 @@ import statistics
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
+from core.bench.barn import BARN_PROTOCOL, BarnWorld, barn_score
 from core.bench.episode import EpisodeConfig, EpisodeResult, run_episode
 from core.maps import Goal, Map, StartPose
+from core.nav.astar import reference_path
 from core.nav.registry import make_navigator
 from core.robots import load_robot
 from core.sim import SimConfig, parse_noise
@@ -31,6 +40,10 @@ class Job:
     noise: str
     seed: int
     max_time_s: float
+    config: EpisodeConfig | None = None
+    reference_m: float | None = None
+    optimal_time_s: float | None = None
+    clearance_every: int = 5
 
 
 def make_jobs(
@@ -54,27 +67,104 @@ def make_jobs(
     return jobs
 
 
+def make_barn_jobs(
+    worlds: Sequence[BarnWorld],
+    robots: Sequence[str],
+    controllers: Sequence[str],
+    noises: Sequence[str],
+    seeds: int,
+) -> list[Job]:
+    """BARN's protocol on every world: 100 s, success within 1 m, the first contact ends it."""
+    jobs = []
+    for w in worlds:
+        m = w.world_map
+        for robot in robots:
+            for controller in controllers:
+                for noise in noises:
+                    for seed in range(seeds):
+                        jobs.append(
+                            Job(
+                                m,
+                                m.starts[0],
+                                m.goals[0],
+                                robot,
+                                controller,
+                                noise,
+                                seed,
+                                BARN_PROTOCOL.max_time_s,
+                                config=BARN_PROTOCOL,
+                                optimal_time_s=w.optimal_time_s,
+                            )
+                        )
+    return jobs
+
+
+def attach_references(jobs: Sequence[Job]) -> list[Job]:
+    """The jobs with ``reference_m`` set: the A* reference path length on each job's map.
+
+    Planned once per (map, start, goal, robot) and shared by every job on it; ``None`` when
+    the goal cannot be reached by the robot's inscribed disc.
+    """
+    cache: dict[tuple[int, str, float, float, float, float], float | None] = {}
+    out: list[Job] = []
+    for job in jobs:
+        key = (
+            id(job.world_map),
+            job.robot,
+            job.start.x_m,
+            job.start.y_m,
+            job.goal.x_m,
+            job.goal.y_m,
+        )
+        if key not in cache:
+            planned = reference_path(
+                job.world_map,
+                load_robot(job.robot),
+                (job.start.x_m, job.start.y_m),
+                (job.goal.x_m, job.goal.y_m),
+            )
+            cache[key] = None if planned is None else planned.length_m
+        out.append(replace(job, reference_m=cache[key]))
+    return out
+
+
 def run_job(job: Job) -> EpisodeResult:
     robot = load_robot(job.robot)
     nav = make_navigator(job.controller, robot)
     sim_cfg = SimConfig(noise=parse_noise(job.noise), seed=job.seed)
-    return run_episode(
+    res = run_episode(
         job.world_map,
         robot,
         job.start,
         job.goal,
         nav,
         sim_cfg,
-        EpisodeConfig(max_time_s=job.max_time_s),
+        replace(
+            job.config or EpisodeConfig(max_time_s=job.max_time_s),
+            clearance_every=job.clearance_every,
+        ),
         noise_label=job.noise,
-    )
+    ).with_reference(job.reference_m)
+    if job.optimal_time_s is not None:
+        res = replace(res, barn_score=barn_score(res.success, res.time_s, job.optimal_time_s))
+    return res
 
 
 def run_jobs(
     jobs: Sequence[Job],
     workers: int = 1,
     progress: Callable[[EpisodeResult], None] | None = None,
+    ray_address: str | None = None,
 ) -> list[EpisodeResult]:
+    """Run every job, in job order; on ``workers`` processes, or as Ray tasks.
+
+    ``ray_address``: ``"auto"`` joins the local cluster or starts one with ``workers`` CPUs;
+    any other value is a cluster address for ``ray.init``.
+    """
+    if ray_address is not None:
+        from core.bench.ray_backend import run_jobs_ray
+
+        return run_jobs_ray(jobs, run_job, ray_address, max(1, workers), progress)
     results: list[EpisodeResult] = []
     if workers <= 1:
         for job in jobs:
@@ -110,8 +200,26 @@ def summarise(results: Iterable[EpisodeResult]) -> dict[str, object]:
             "control_power": _mean([r.control_power for r in rs]),
             "step_time_us_median": _mean([r.step_time_us["median"] for r in rs]),
             "escapes": sum(r.escapes for r in rs),
+            "timeout_rate": round(
+                sum(1 for r in rs if not r.success and r.collisions == 0) / len(rs), 4
+            ),
+            "spl": _mean([r.spl for r in rs if r.spl is not None]),
+            "min_clearance_m": _min([r.min_clearance_m for r in rs]),
+            "mean_min_clearance_m": _mean(
+                [r.min_clearance_m for r in rs if math.isfinite(r.min_clearance_m)]
+            ),
         }
+        scores = [r.barn_score for r in rs if r.barn_score is not None]
+        if scores:
+            entry = out[name]
+            assert isinstance(entry, dict)
+            entry["barn_score"] = _mean(scores)
     return out
+
+
+def _min(values: list[float]) -> float | None:
+    finite = [v for v in values if math.isfinite(v)]
+    return round(min(finite), 4) if finite else None
 
 
 def _mean(values: list[float]) -> float | None:
