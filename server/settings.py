@@ -106,6 +106,11 @@ def _pick(flags: Mapping[str, object], env: Mapping[str, str], key: str) -> obje
     return env.get(f"NFNAV_{key.upper()}")
 
 
+def _given(value: object | None, default: object) -> object:
+    """``value`` unless unset or empty (a port of 0 is a real choice: any free port)."""
+    return default if value is None or value == "" else value
+
+
 def load_settings(
     flags: Mapping[str, object] | None = None, env: Mapping[str, str] | None = None
 ) -> Settings:
@@ -114,7 +119,7 @@ def load_settings(
     env = env or {}
     host = str(_pick(flags, env, "host") or "127.0.0.1")
     try:
-        port = int(str(_pick(flags, env, "port") or 8000))
+        port = int(str(_given(_pick(flags, env, "port"), 8000)))
     except ValueError:
         raise SettingsError("port: give a whole number between 0 and 65535") from None
     if not 0 <= port <= 65535:
@@ -134,7 +139,7 @@ def load_settings(
         token, generated = secrets.token_urlsafe(18), True
     speed = parse_speed(str(_pick(flags, env, "speed") or "1"))
     try:
-        viser_port = int(str(_pick(flags, env, "viser_port") or 8080))
+        viser_port = int(str(_given(_pick(flags, env, "viser_port"), 8080)))
     except ValueError:
         raise SettingsError("viser_port: give a whole number between 0 and 65535") from None
     if not 0 <= viser_port <= 65535:

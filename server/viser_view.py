@@ -85,6 +85,10 @@ class ViserView:
     def start(self) -> None:
         self.server = viser.ViserServer(host=self.params.host, port=self.params.port, verbose=False)
         self.server.scene.set_up_direction("+z")
+        # The panel is small: keep viser's controls folded away and the share button off.
+        self.server.gui.configure_theme(control_width="small", show_share_button=False)
+        self.server.gui.main_panel.minimize()
+        self._aim_camera(self.session.map)
         r = self.session.robot
         h = self.params.robot_height_m
         self._robot = self.server.scene.add_box(
@@ -148,6 +152,7 @@ class ViserView:
                 return
             if frame.map_version != self._shown_map_version:
                 self._show_map(frame.world_map)
+                self._aim_camera(frame.world_map)
                 self._shown_map_version = frame.map_version
             self._show_state(frame.state)
             self.frames_shown += 1
@@ -172,6 +177,16 @@ class ViserView:
                     self._obstacles[name] = scene.add_mesh_simple(
                         name, verts, faces, color=grey, side="double", flat_shading=True
                     )
+
+    def _aim_camera(self, world_map: Map) -> None:
+        """New viewers look at the map's centre from the south, above, seeing all of it."""
+        assert self.server is not None
+        b = world_map.bounds
+        cx, cy = 0.5 * (b.xmin_m + b.xmax_m), 0.5 * (b.ymin_m + b.ymax_m)
+        size = max(b.width_m, b.height_m)
+        cam = self.server.initial_camera
+        cam.look_at = (cx, cy, 0.0)
+        cam.position = (cx, cy - 0.9 * size, 0.9 * size)
 
     def _add_wall(
         self, name: str, wall: WallBox, height_m: float, color: tuple[int, int, int]

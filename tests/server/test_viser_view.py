@@ -97,3 +97,19 @@ def test_concave_polygon_triangulates_inside_and_quaternion_is_unit() -> None:
     q = quat_wxyz(0.1, -0.2, 2.0)
     assert abs(math.fsum(c * c for c in q) - 1.0) < 1e-12
     assert quat_wxyz(0.0, 0.0, math.pi / 2)[3] == math.sin(math.pi / 4)
+
+
+def test_viser_settings_flags_and_environment() -> None:
+    from server.settings import SettingsError, load_settings
+
+    assert load_settings({"viser_port": 0}, {}).viser_port == 0  # 0 means any free port
+    assert load_settings({}, {}).viser is False  # only `nfnav serve` turns it on by default
+    s = load_settings({}, {"NFNAV_VISER": "on", "NFNAV_VISER_PORT": "9001"})
+    assert s.viser and s.viser_port == 9001
+    for bad in ({"viser": "maybe"}, {"viser_port": 70000}):
+        try:
+            load_settings(bad, {})
+        except SettingsError as exc:
+            assert "viser" in str(exc)
+        else:
+            raise AssertionError(f"{bad} was accepted")

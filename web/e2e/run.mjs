@@ -73,7 +73,10 @@ async function main() {
   const profile = mkdtempSync(join(tmpdir(), "nfnav-e2e-profile-"));
   const server = spawn(
     join(ROOT, ".venv", "bin", "nfnav"),
-    ["serve", "--port", String(port), "--token", TOKEN, "--speed", "4", "--maps-dir", maps],
+    [
+      "serve", "--port", String(port), "--token", TOKEN, "--speed", "4", "--maps-dir", maps,
+      "--viser-port", "0", // the 3D view on any free loopback port
+    ],
     { cwd: ROOT, stdio: ["ignore", "pipe", "inherit"] },
   );
   const api = async (method, path, body) => {
@@ -133,6 +136,19 @@ async function main() {
       await op.goto(`${base}/?token=${TOKEN}`);
       await op.locator("#status-conn", { hasText: "connected" }).waitFor();
       check((await op.locator("#run-state").textContent()).includes("idle"), "run state is not idle");
+    });
+
+    await step("the 3D panel embeds the reachable viser scene", async () => {
+      const url = (await api("GET", "/api/session")).viser_url;
+      check(typeof url === "string" && url.startsWith("http://127.0.0.1:"), `viser_url is ${url}`);
+      const frame = op.locator("#view3d-frame");
+      await frame.waitFor();
+      check((await frame.getAttribute("src")) === url, "the iframe does not point at viser_url");
+      const r = await fetch(url);
+      const kind = r.headers.get("content-type") ?? "";
+      await r.body?.cancel(); // the page itself is loaded by the iframe below
+      check(r.ok && kind.startsWith("text/html"), `viser answered ${r.status} ${kind}`);
+      await op.frameLocator("#view3d-frame").locator("#root").waitFor({ state: "attached" });
     });
 
     await step("new empty map", async () => {

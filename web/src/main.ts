@@ -11,6 +11,7 @@ import { plotsPanel } from "./panels/plots";
 import { runPanel } from "./panels/run";
 import { statusPanel } from "./panels/status";
 import { teleopPanel } from "./panels/teleop";
+import { view3dPanel } from "./panels/view3d";
 
 const store = new Store();
 const api = new Api();
@@ -45,6 +46,7 @@ mount("panel-run", runPanel);
 mount("panel-teleop", teleopPanel);
 mount("panel-explain", explainPanel);
 mount("panel-plots", plotsPanel);
+mount("panel-3d", view3dPanel);
 
 const stop = document.getElementById("big-stop");
 if (stop) stop.onclick = () => api.send("POST", "/api/run/stop");
