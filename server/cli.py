@@ -19,6 +19,7 @@ import importlib
 import json
 import math
 import sys
+import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -360,13 +361,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise UsageError(f"--clearance-every {args.clearance_every}: must be at least 1")
     jobs = [replace(j, clearance_every=args.clearance_every) for j in attach_references(jobs)]
     show = not args.json and sys.stderr.isatty()
+    t0 = time.perf_counter()
     results = _run_with_progress(jobs, args.workers, show, args.ray)
+    wall_s = time.perf_counter() - t0
     summary = summarise(results)
     barn_rows = barn_table(worlds, results) if worlds else []
     if args.report:
         from core.bench.report import write_report
 
-        out = write_report(Path(args.report), results, summary, worlds, workers=args.workers)
+        out = write_report(
+            Path(args.report), results, summary, worlds, workers=args.workers, wall_s=wall_s
+        )
         if not args.json:
             print(f"report: {out}", file=sys.stderr)
     if args.json:
