@@ -22,7 +22,7 @@ import server
 from core.bench.runner import default_maps_dir
 from core.maps import Map, MapFormatError, load_map
 from core.robots import load_robot, robot_names
-from server.api.routes import lease, maps, mode, params, run, state, world
+from server.api.routes import lease, maps, mode, params, run, state, tuning, world
 from server.errors import ControlDenied, SessionError
 from server.maps_store import MapStore
 from server.session import RobotSession
@@ -53,7 +53,7 @@ def resolve_map_spec(spec: str) -> Map:
 
 
 def _add_routes(app: FastAPI) -> None:
-    for module in (run, mode, world, maps, params, state, lease):
+    for module in (run, mode, world, maps, params, tuning, state, lease):
         app.include_router(module.router)
     app.include_router(ws_router)
 

@@ -18,8 +18,12 @@ __all__ = [
     "GoalIn",
     "LeaseIn",
     "LeaseOut",
+    "LocaliserNoiseIn",
+    "LocaliserNoiseOut",
     "MapList",
     "MapSummary",
+    "MembershipIn",
+    "MembershipOut",
     "ModeIn",
     "ModeOut",
     "MoveIn",
@@ -34,6 +38,8 @@ __all__ = [
     "StartIn",
     "TeleopIn",
     "TeleopOut",
+    "TermEdit",
+    "TermSpec",
     "TrajectoryOut",
 ]
 
@@ -179,6 +185,46 @@ class ParamsIn(_Model):
     version: int = Field(description="the version you read: a stale write is refused")
     sim_noise: str | None = Field(default=None, examples=["none", "thesis", "mult:0.1"])
     nav: dict[str, float | int | str | bool] = Field(default_factory=dict)
+
+
+class TermSpec(_Model):
+    kind: str = Field(examples=["sigmoid", "gaussian", "triangular", "trapezoidal"])
+    params: list[float]
+
+
+class TermEdit(_Model):
+    kind: str | None = None
+    params: list[float] | None = None
+
+
+class MembershipOut(_Model):
+    """network -> input -> term label -> membership (the BBFH networks' terms)."""
+
+    type: Literal["membership"] = "membership"
+    version: int
+    controller: str
+    terms: dict[str, dict[str, dict[str, TermSpec]]]
+
+
+class MembershipIn(_Model):
+    type: Literal["membership"] = "membership"
+    version: int = Field(description="the version you read: a stale write is refused")
+    terms: dict[str, dict[str, dict[str, TermEdit]]] = Field(default_factory=dict)
+
+
+class LocaliserNoiseOut(_Model):
+    """The localiser's filter noises by dotted field path (units in the field names)."""
+
+    type: Literal["localiser_noise"] = "localiser_noise"
+    version: int
+    localiser_running: bool
+    noises: dict[str, float | list[float]]
+
+
+class LocaliserNoiseIn(_Model):
+    type: Literal["localiser_noise"] = "localiser_noise"
+    version: int = Field(description="the version you read: a stale write is refused")
+    noises: dict[str, float | list[float]] = Field(default_factory=dict)
 
 
 class LeaseIn(_Model):

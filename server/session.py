@@ -35,6 +35,7 @@ from server.grid_codec import GridFrame, quantise
 from server.lease import Lease
 from server.settings import Settings
 from server.telemetry import build_state
+from server.tuning import Tuning
 
 __all__ = ["BEHAVIOUR_LOCKS", "RobotSession"]
 
@@ -84,6 +85,7 @@ class RobotSession:
         self.lease = Lease()
         self.noise_spec = settings.noise
         self.params_version = 1
+        self.tuning = Tuning()
         self.controller = settings.controller
         self.speed_factor = settings.speed_factor
         self.map = with_obstacle_ids(world_map)
@@ -124,7 +126,9 @@ class RobotSession:
         if not self.settings.localiser:
             return None
         rng = np.random.default_rng(self.settings.seed)
-        return make_onboard_localisation(self.map, self.robot, self.sim.pose, rng)
+        return make_onboard_localisation(
+            self.map, self.robot, self.sim.pose, rng, localiser_params=self.tuning.localiser_params
+        )
 
     def _rewire(self) -> None:
         self.loop = ControlLoop(
@@ -209,6 +213,21 @@ class RobotSession:
         self.controller = name
         self._rewire()
         self.touch()
+
+    def install_navigator(self, navigator: Navigator) -> None:
+        """Drive on ``navigator`` from the next cycle (same controller, e.g. new parameters)."""
+        locked = self.mode.removeprefix("lock:") if self.mode.startswith("lock:") else None
+        navigator.reset(self.map)
+        self.navigator = navigator
+        lock = getattr(navigator, "lock_behaviour", None)
+        if locked is not None and callable(lock):
+            lock(locked)
+        self._rewire()
+        self.touch()
+
+    def reset_localiser(self) -> None:
+        """Restart the localiser (when one runs) at the robot's pose with the tuned noises."""
+        self._rewire()
 
     def set_mode(self, mode: str) -> None:
         if mode.startswith("lock:"):
@@ -324,6 +343,7 @@ class RobotSession:
             self._task = asyncio.get_running_loop().create_task(self._run(), name="run-loop")
 
     async def close(self) -> None:
+        self.tuning.close()
         if self._task is not None:
             self._task.cancel()
             with contextlib.suppress(asyncio.CancelledError):

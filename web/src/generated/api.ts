@@ -73,6 +73,19 @@ export interface LeaseState {
   notice: string;
 }
 
+export interface LocaliserNoiseIn {
+  type?: "localiser_noise";
+  version: number;
+  noises?: Record<string, number | number[]>;
+}
+
+export interface LocaliserNoiseOut {
+  type?: "localiser_noise";
+  version: number;
+  localiser_running: boolean;
+  noises: Record<string, number | number[]>;
+}
+
 export interface LoopTiming {
   step_time_us: number | null;
   cycle_ms: number | null;
@@ -91,6 +104,19 @@ export interface MapSummary {
   builtin: boolean;
   obstacles: number;
   description?: string;
+}
+
+export interface MembershipIn {
+  type?: "membership";
+  version: number;
+  terms?: Record<string, Record<string, Record<string, TermEdit>>>;
+}
+
+export interface MembershipOut {
+  type?: "membership";
+  version: number;
+  controller: string;
+  terms: Record<string, Record<string, Record<string, TermSpec>>>;
 }
 
 export interface ModeIn {
@@ -250,6 +276,16 @@ export interface TeleopOut {
   speed_mps: number;
   turn_rate_radps: number;
   deadman_s: number;
+}
+
+export interface TermEdit {
+  kind?: string | null;
+  params?: number[] | null;
+}
+
+export interface TermSpec {
+  kind: string;
+  params: number[];
 }
 
 export interface TrajectoryOut {

@@ -1,0 +1,103 @@
+"""Tuning: the BBFH networks' membership functions and the localiser's filter noises.
+
+Both share the version counter of ``/api/params``: read, edit, write back the version you
+read (a stale write is refused with 409). Semantics in :mod:`server.tuning`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter
+
+from core.nav.bbfh import BBFHNavigator
+from server.api.deps import Controller, SessionDep, Viewer
+from server.errors import NotAllowedError
+from server.schemas import (
+    LocaliserNoiseIn,
+    LocaliserNoiseOut,
+    MembershipIn,
+    MembershipOut,
+    TermSpec,
+)
+from server.session import RobotSession
+from server.tuning import apply_terms, live_networks, noise_values, terms_of
+
+router = APIRouter(prefix="/api/params", tags=["params"], dependencies=[Viewer])
+
+
+def _check_version(session: RobotSession, version: int) -> None:
+    if version != session.params_version:
+        raise NotAllowedError(
+            f"parameters changed since you read them (now version {session.params_version}): "
+            "read them again and apply your change again"
+        )
+
+
+def _membership_out(session: RobotSession) -> MembershipOut:
+    terms = terms_of(live_networks(session.navigator, session.controller))
+    return MembershipOut(
+        version=session.params_version,
+        controller=session.controller,
+        terms={
+            net: {
+                var: {label: TermSpec(**spec) for label, spec in by_label.items()}
+                for var, by_label in by_var.items()
+            }
+            for net, by_var in terms.items()
+        },
+    )
+
+
+@router.get("/membership")
+async def get_membership(session: SessionDep) -> MembershipOut:
+    return _membership_out(session)
+
+
+@router.put("/membership")
+async def put_membership(body: MembershipIn, session: SessionDep, _c: Controller) -> MembershipOut:
+    """Edit terms (only those given); the navigator is rebuilt on the edited networks."""
+    _check_version(session, body.version)
+    networks = live_networks(session.navigator, session.controller)
+    edit: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
+        net: {
+            var: {label: t.model_dump(exclude_none=True) for label, t in by_label.items()}
+            for var, by_label in by_var.items()
+        }
+        for net, by_var in body.terms.items()
+    }
+    edited = apply_terms(networks, edit)
+    if edit:
+        current = session.navigator
+        assert isinstance(current, BBFHNavigator)  # live_networks refused anything else
+        session.install_navigator(session.tuning.build_navigator(current, edited))
+    session.params_version += 1
+    session.touch()
+    return _membership_out(session)
+
+
+def _noise_out(session: RobotSession) -> LocaliserNoiseOut:
+    return LocaliserNoiseOut(
+        version=session.params_version,
+        localiser_running=session.loop.localisation is not None,
+        noises=noise_values(session.tuning.localiser_params),
+    )
+
+
+@router.get("/localiser")
+async def get_localiser_noise(session: SessionDep) -> LocaliserNoiseOut:
+    return _noise_out(session)
+
+
+@router.put("/localiser")
+async def put_localiser_noise(
+    body: LocaliserNoiseIn, session: SessionDep, _c: Controller
+) -> LocaliserNoiseOut:
+    """Edit filter noises; a running localiser restarts with them at the robot's pose."""
+    _check_version(session, body.version)
+    params = session.tuning.edited_localiser(dict(body.noises))
+    session.tuning.localiser_params = params
+    session.reset_localiser()
+    session.params_version += 1
+    session.touch()
+    return _noise_out(session)
