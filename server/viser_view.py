@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import math
 import queue
 import threading
@@ -33,6 +34,8 @@ if TYPE_CHECKING:
     from server.session import RobotSession
 
 __all__ = ["ViewParams", "ViserView"]
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, slots=True)
@@ -150,11 +153,15 @@ class ViserView:
             frame = self._mailbox.get()
             if frame is None or self.server is None:
                 return
-            if frame.map_version != self._shown_map_version:
-                self._show_map(frame.world_map)
-                self._aim_camera(frame.world_map)
-                self._shown_map_version = frame.map_version
-            self._show_state(frame.state)
+            try:
+                if frame.map_version != self._shown_map_version:
+                    self._show_map(frame.world_map)
+                    self._aim_camera(frame.world_map)
+                    self._shown_map_version = frame.map_version
+                self._show_state(frame.state)
+            except Exception:  # one bad frame must not end the view for the session
+                _log.exception("3D view: frame %s not shown", frame.state.get("seq"))
+                continue
             self.frames_shown += 1
 
     def _show_map(self, world_map: Map) -> None:
