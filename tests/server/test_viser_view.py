@@ -10,6 +10,8 @@ from collections.abc import Callable
 from pathlib import Path
 from urllib.parse import urlparse
 
+import pytest
+
 from server.scene3d import extrude_polygon, quat_wxyz, triangulate
 from server.viser_view import ViserView
 from tests.server.conftest import AUTH, make_client
@@ -113,3 +115,10 @@ def test_viser_settings_flags_and_environment() -> None:
             assert "viser" in str(exc)
         else:
             raise AssertionError(f"{bad} was accepted")
+
+
+def test_serve_refuses_a_bad_viser_port(capsys: pytest.CaptureFixture[str]) -> None:
+    from server.cli import main
+
+    assert main(["serve", "--viser-port", "99999", "--port", "0"]) == 2
+    assert "viser_port 99999" in capsys.readouterr().err
