@@ -28,3 +28,37 @@ class Navigator(Protocol):
 
     @property
     def goal_reached(self) -> bool: ...
+
+
+ODD_INPUT_ERRORS = (ValueError, FloatingPointError, IndexError)
+
+
+class NavigatorShell:
+    """What every navigator here shares: a ``step`` that never raises on odd input.
+
+    Subclasses implement ``_step``; a NaN pose or a sonar array of the wrong length
+    raises one of :data:`ODD_INPUT_ERRORS` inside it, which ``step`` turns into a stop
+    (recording the error for ``explain``) so the control loop never dies of bad input.
+    """
+
+    _goal_reached: bool = False
+    _last_error: str = ""
+    _speed_factor: float = 0.0
+    _command: Command = Command()
+
+    @property
+    def goal_reached(self) -> bool:
+        return self._goal_reached
+
+    def step(self, observation: Observation) -> Command:
+        try:
+            command = self._step(observation)
+        except ODD_INPUT_ERRORS as exc:
+            self._last_error = f"{type(exc).__name__}: {exc}"
+            self._speed_factor = 0.0
+            command = Command.stop()
+        self._command = command
+        return command
+
+    def _step(self, observation: Observation) -> Command:
+        raise NotImplementedError

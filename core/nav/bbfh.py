@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 
 from core.maps.model import Map
+from core.nav.base import NavigatorShell
 from core.nav.behaviours import (
     GOAL_SEEKING,
     MODE_BY_NAME,
@@ -35,7 +36,7 @@ from core.robots import RobotSpec
 from core.types import Command, Observation, Pose2D
 
 
-class BBFHNavigator:
+class BBFHNavigator(NavigatorShell):
     """The thesis's navigator behind the :class:`~core.nav.base.Navigator` interface."""
 
     name = "bbfh"
@@ -79,10 +80,6 @@ class BBFHNavigator:
         self._reverse_drive = False
         self._oa_sign = 0.0
 
-    @property
-    def goal_reached(self) -> bool:
-        return self._goal_reached
-
     def lock_behaviour(self, name: str | None) -> None:
         """Run one behaviour alone (as the thesis's figs 3.13-3.16 test them), or ``None``.
 
@@ -101,16 +98,6 @@ class BBFHNavigator:
     @property
     def locked_behaviour(self) -> str | None:
         return None if self._locked_mode is None else MODE_NAMES[self._locked_mode]
-
-    def step(self, observation: Observation) -> Command:
-        try:
-            command = self._step(observation)
-        except (ValueError, FloatingPointError, IndexError) as exc:
-            # Odd input (NaN pose, mismatched sonar array) must not kill the loop: stop.
-            self._last_error = f"{type(exc).__name__}: {exc}"
-            command = Command.stop()
-        self._command = command
-        return command
 
     def explain(self) -> dict[str, object]:
         esc = self.escape.status()

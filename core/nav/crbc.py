@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from core.maps.model import Map
+from core.nav.base import NavigatorShell
 from core.nav.behaviours import (
     GOAL_SEEKING,
     MODE_NAMES,
@@ -106,7 +107,7 @@ class ScanForces:
         return self.calculator.forces(self.window, pose.heading_rad)
 
 
-class CRBCNavigator:
+class CRBCNavigator(NavigatorShell):
     """CRBC behind the :class:`~core.nav.base.Navigator` interface."""
 
     name = "crbc"
@@ -137,20 +138,6 @@ class CRBCNavigator:
         self._goal_distance_m = math.inf
         self._command = Command.stop()
         self._last_error = ""
-
-    @property
-    def goal_reached(self) -> bool:
-        return self._goal_reached
-
-    def step(self, observation: Observation) -> Command:
-        try:
-            command = self._step(observation)
-        except (ValueError, FloatingPointError, IndexError) as exc:
-            self._last_error = f"{type(exc).__name__}: {exc}"
-            self._speed_factor = 0.0
-            command = Command.stop()
-        self._command = command
-        return command
 
     def explain(self) -> dict[str, object]:
         esc = self.escape.status()

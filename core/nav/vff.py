@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from core.maps.model import Map
+from core.nav.base import NavigatorShell
 from core.nav.drive_command import steering_command
 from core.nav.grid import CertaintyGrid, GridParams
 from core.nav.param_files import load_param_file
@@ -67,7 +68,7 @@ class RepulsionField:
         return float(flat @ self._gx), float(flat @ self._gy)
 
 
-class VFFNavigator:
+class VFFNavigator(NavigatorShell):
     """VFF behind the :class:`~core.nav.base.Navigator` interface."""
 
     name = "vff"
@@ -94,18 +95,6 @@ class VFFNavigator:
         self._speed_factor = 0.0
         self._goal_distance_m = math.inf
         self._last_error = ""
-
-    @property
-    def goal_reached(self) -> bool:
-        return self._goal_reached
-
-    def step(self, observation: Observation) -> Command:
-        try:
-            return self._step(observation)
-        except (ValueError, FloatingPointError, IndexError) as exc:
-            self._last_error = f"{type(exc).__name__}: {exc}"
-            self._speed_factor = 0.0
-            return Command.stop()
 
     def explain(self) -> dict[str, object]:
         rx = self._repulsive[0] + self._attractive[0]

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from core.maps.model import Map
+from core.nav.base import NavigatorShell
 from core.nav.drive_command import steering_command
 from core.nav.grid import CertaintyGrid, GridParams
 from core.nav.param_files import load_param_file
@@ -185,7 +186,7 @@ def _gap(a: float, b: float, n: int) -> float:
     return min(d, n - d)
 
 
-class VFHPlusNavigator:
+class VFHPlusNavigator(NavigatorShell):
     """VFH+ behind the :class:`~core.nav.base.Navigator` interface."""
 
     name = "vfhplus"
@@ -224,18 +225,6 @@ class VFHPlusNavigator:
         self._speed_factor = 0.0
         self._goal_distance_m = math.inf
         self._last_error = ""
-
-    @property
-    def goal_reached(self) -> bool:
-        return self._goal_reached
-
-    def step(self, observation: Observation) -> Command:
-        try:
-            return self._step(observation)
-        except (ValueError, FloatingPointError, IndexError) as exc:
-            self._last_error = f"{type(exc).__name__}: {exc}"
-            self._speed_factor = 0.0
-            return Command.stop()
 
     def explain(self) -> dict[str, object]:
         p = self.params
