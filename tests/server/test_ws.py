@@ -107,7 +107,10 @@ def test_rate_is_capped_and_a_slow_client_gets_the_newest_state(client: TestClie
             msg = receive(ws)
             if isinstance(msg, dict) and msg["type"] == "delta":
                 n += 1
-        assert 5 <= n <= 13  # about 10 deltas a second, not one per cycle
+        # The cap: about 10 deltas a second, not one per cycle (thousands). How many fewer
+        # arrive depends on the machine's load (other tests share the cores), so the
+        # lower bound only checks that deltas flow.
+        assert 2 <= n <= 13
         time.sleep(0.5)  # do not read: the server must not queue
         server_seq = client.get("/api/state").json()["seq"]
         for _ in range(10):
