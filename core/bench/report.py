@@ -26,6 +26,7 @@ import matplotlib.pyplot as plt
 from core.bench.barn import BarnWorld, barn_table
 from core.bench.episode import EpisodeConfig, EpisodeResult, run_episode
 from core.bench.plot import plot_episodes
+from core.bench.runner import summarise
 from core.maps import Map, load_map
 from core.nav.base import Navigator
 from core.nav.bbfh import BBFHNavigator
@@ -202,11 +203,31 @@ def _figure_section(
     return lines
 
 
+def _summary_table(summary: dict[str, object]) -> list[str]:
+    rows = [
+        [name, *(entry.get(key) for key, _ in _SUMMARY_COLUMNS)]
+        for name, entry in summary.items()
+        if isinstance(entry, dict)
+    ]
+    return _table(["controller", *(h for _, h in _SUMMARY_COLUMNS)], rows)
+
+
+def _groups(results: Sequence[EpisodeResult]) -> dict[tuple[str, str], list[EpisodeResult]]:
+    """Runs by suite (BARN or the other maps) and noise model, when there is more than one."""
+    out: dict[tuple[str, str], list[EpisodeResult]] = {}
+    for r in results:
+        suite = "BARN" if r.barn_score is not None else "maps"
+        out.setdefault((suite, r.noise), []).append(r)
+    return dict(sorted(out.items())) if len(out) > 1 else {}
+
+
 def _run_key(r: EpisodeResult) -> tuple[str, str, str, str, str, int]:
     return (r.map, r.start, r.goal, r.robot, r.noise, r.seed)
 
 
-def _steering_section(results: Sequence[EpisodeResult], reference: str = "vfh") -> list[str]:
+def _steering_section(
+    results: Sequence[EpisodeResult], title: str, reference: str = "vfh"
+) -> list[str]:
     """Each controller's steering variation over the reference's on the same runs."""
     ref = {_run_key(r): r for r in results if r.controller == reference}
     if not ref:
@@ -225,7 +246,7 @@ def _steering_section(results: Sequence[EpisodeResult], reference: str = "vfh") 
             ]
         )
     return [
-        f"## Steering variation relative to {reference} on the same runs",
+        f"### Steering variation relative to {reference} on the same runs ({title})",
         "",
         "Sum of the controller's steering variation over the sum of "
         f"{reference}'s on the same (map, start, goal, robot, noise, seed).",
@@ -343,15 +364,16 @@ def write_report(
         "and power as in `core.bench.episode`; min clear is the smallest footprint clearance",
         "over all runs.",
         "",
-        "## Summary per controller",
+        "## Summary per controller (all runs)",
+        "",
+        *_summary_table(summary),
         "",
     ]
-    rows = []
-    for name, entry in summary.items():
-        if isinstance(entry, dict):
-            rows.append([name, *(entry.get(key) for key, _ in _SUMMARY_COLUMNS)])
-    lines += [*_table(["controller", *(h for _, h in _SUMMARY_COLUMNS)], rows), ""]
-    lines += _steering_section(results)
+    lines += _steering_section(results, "all runs")
+    for (suite, noise), group in _groups(results).items():
+        title = f"{suite}, sonar noise {noise}"
+        lines += [f"## Summary per controller: {title}", "", *_summary_table(summarise(group)), ""]
+        lines += _steering_section(group, title)
     lines += _barn_section(worlds, results, plots)
 
     fig_map = load_map(opts.maps_dir / f"{opts.figure_map}.json")

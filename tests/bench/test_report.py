@@ -19,7 +19,9 @@ BARN_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "bar
 )
 def test_report_links_existing_plots_and_puts_barn_beside_dwa(tmp_path):
     worlds = load_barn(BARN_DIR, [36, 72])
-    jobs = attach_references(make_barn_jobs(worlds, ["p3at"], ["bbfh", "vfh"], ["none"], 1))
+    jobs = attach_references(
+        make_barn_jobs(worlds, ["p3at"], ["bbfh", "vfh"], ["none", "thesis"], 1)
+    )
     results = run_jobs(jobs, workers=1)
     opts = ReportOptions(controllers=("bbfh", "vfh"), max_time_s=15.0)
     md = write_report(tmp_path, results, summarise(results), worlds, options=opts)
@@ -45,7 +47,9 @@ def test_report_links_existing_plots_and_puts_barn_beside_dwa(tmp_path):
         assert png.stat().st_size < 200_000
     assert "| 36 | 1.000 |" in text  # world 36 beside its DWA success
     assert "vfh 25x25" in text and "bbfh 33x33" in text
-    assert "| bbfh | 2 |" in text  # the summary row: two runs
-    assert "## Steering variation relative to vfh on the same runs" in text
-    steering = text.split("## Steering variation")[1].split("##")[0]
-    assert re.search(r"\| bbfh \| 2 \| \d+\.\d{3} \|", steering)  # paired with both vfh runs
+    assert "| bbfh | 4 |" in text  # the overall summary row: two worlds, two noise models
+    assert "## Summary per controller: BARN, sonar noise thesis" in text
+    assert "(BARN, sonar noise none)" in text
+    assert "### Steering variation relative to vfh on the same runs (all runs)" in text
+    steering = text.split("### Steering variation")[1].split("##")[0]
+    assert re.search(r"\| bbfh \| 4 \| \d+\.\d{3} \|", steering)  # paired with every vfh run
