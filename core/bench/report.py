@@ -12,7 +12,6 @@ noise. Those episodes are seeded (seed 0), so the figures are reproducible.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
@@ -26,6 +25,7 @@ import matplotlib.pyplot as plt
 from core.bench.barn import BarnWorld, barn_table
 from core.bench.episode import EpisodeConfig, EpisodeResult, run_episode
 from core.bench.plot import plot_episodes
+from core.bench.report_tables import groups, steering_section, summary_table, table
 from core.bench.runner import summarise
 from core.maps import Map, load_map
 from core.nav.base import Navigator
@@ -37,19 +37,6 @@ from core.robots import RobotSpec, load_robot
 from core.sim import SimConfig, parse_noise
 
 __all__ = ["ReportOptions", "write_report"]
-
-_SUMMARY_COLUMNS = (
-    ("runs", "runs"),
-    ("success_rate", "success"),
-    ("collision_rate", "collision"),
-    ("timeout_rate", "timeout"),
-    ("spl", "SPL"),
-    ("steer_variation_rad", "steer var (rad)"),
-    ("control_power", "power (s)"),
-    ("step_time_us_median", "step (us)"),
-    ("min_clearance_m", "min clear (m)"),
-    ("barn_score", "BARN score"),
-)
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,20 +50,6 @@ class ReportOptions:
     robot: str = "p3at"
     max_time_s: float = 300.0
     windows: tuple[int, ...] = (25, 33)
-
-
-def _fmt(value: object) -> str:
-    if value is None:
-        return "–"
-    if isinstance(value, float):
-        return f"{value:.3f}" if math.isfinite(value) else "–"
-    return str(value)
-
-
-def _table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(_fmt(v) for v in row) + " |" for row in rows]
-    return lines
 
 
 def _recorded(
@@ -196,73 +169,11 @@ def _figure_section(
     start, goal = world_map.scenario_pairs()[0]
     traj = plot_episodes(world_map, start, goal, list(results), plots / f"{prefix}_paths.png")
     lines = [f"## {title}", "", f"![{prefix} trajectories](benchmarks/{traj.name})", ""]
-    lines += [*_table(_EPISODE_HEADER, _episode_rows(results, labels)), ""]
+    lines += [*table(_EPISODE_HEADER, _episode_rows(results, labels)), ""]
     if series:
         for name, path in _trace_figures(results, prefix, plots, robot).items():
             lines += [f"![{prefix} {name}](benchmarks/{path.name})", ""]
     return lines
-
-
-def _summary_table(summary: dict[str, object]) -> list[str]:
-    rows = [
-        [name, *(entry.get(key) for key, _ in _SUMMARY_COLUMNS)]
-        for name, entry in summary.items()
-        if isinstance(entry, dict)
-    ]
-    return _table(["controller", *(h for _, h in _SUMMARY_COLUMNS)], rows)
-
-
-def _groups(results: Sequence[EpisodeResult]) -> dict[tuple[str, str], list[EpisodeResult]]:
-    """Runs by suite (BARN or the other maps) and noise model, when there is more than one."""
-    out: dict[tuple[str, str], list[EpisodeResult]] = {}
-    for r in results:
-        suite = "BARN" if r.barn_score is not None else "maps"
-        out.setdefault((suite, r.noise), []).append(r)
-    return dict(sorted(out.items())) if len(out) > 1 else {}
-
-
-def _run_key(r: EpisodeResult) -> tuple[str, str, str, str, str, int]:
-    return (r.map, r.start, r.goal, r.robot, r.noise, r.seed)
-
-
-def _steering_section(
-    results: Sequence[EpisodeResult], title: str, reference: str = "vfh"
-) -> list[str]:
-    """Each controller's steering variation over the reference's on the same runs."""
-    ref = {_run_key(r): r for r in results if r.controller == reference}
-    if not ref:
-        return []
-    rows: list[list[object]] = []
-    for name in sorted({r.controller for r in results} - {reference}):
-        mine = [r for r in results if r.controller == name and _run_key(r) in ref]
-        both_ok = [r for r in mine if r.success and ref[_run_key(r)].success]
-        rows.append(
-            [
-                name,
-                len(mine),
-                _ratio(mine, ref),
-                len(both_ok),
-                _ratio(both_ok, ref),
-            ]
-        )
-    return [
-        f"### Steering variation relative to {reference} on the same runs ({title})",
-        "",
-        "Sum of the controller's steering variation over the sum of "
-        f"{reference}'s on the same (map, start, goal, robot, noise, seed).",
-        "",
-        *_table(
-            ["controller", "paired runs", "ratio", "both reached", "ratio (both reached)"], rows
-        ),
-        "",
-    ]
-
-
-def _ratio(
-    mine: Sequence[EpisodeResult], ref: dict[tuple[str, str, str, str, str, int], EpisodeResult]
-) -> float | None:
-    den = sum(ref[_run_key(r)].steer_variation_rad for r in mine)
-    return sum(r.steer_variation_rad for r in mine) / den if den > 0 else None
 
 
 def _barn_section(
@@ -302,7 +213,7 @@ def _barn_section(
             sum(float(str(r["barn_score"])) for r in mine) / max(len(mine), 1),
         ]
     table_rows.append(mean_row)
-    lines += [*_table(header, table_rows), ""]
+    lines += [*table(header, table_rows), ""]
     fig, ax = plt.subplots(figsize=(8, 3.2), dpi=80)
     xs = range(len(worlds))
     width = 0.8 / (len(controllers) + 1)
@@ -366,14 +277,14 @@ def write_report(
         "",
         "## Summary per controller (all runs)",
         "",
-        *_summary_table(summary),
+        *summary_table(summary),
         "",
     ]
-    lines += _steering_section(results, "all runs")
-    for (suite, noise), group in _groups(results).items():
+    lines += steering_section(results, "all runs")
+    for (suite, noise), group in groups(results).items():
         title = f"{suite}, sonar noise {noise}"
-        lines += [f"## Summary per controller: {title}", "", *_summary_table(summarise(group)), ""]
-        lines += _steering_section(group, title)
+        lines += [f"## Summary per controller: {title}", "", *summary_table(summarise(group)), ""]
+        lines += steering_section(group, title)
     lines += _barn_section(worlds, results, plots)
 
     fig_map = load_map(opts.maps_dir / f"{opts.figure_map}.json")
