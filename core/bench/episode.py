@@ -18,8 +18,9 @@ Metrics (JSON keys of ``nfnav run --json``):
   difference. Always present: exactly 0 when the navigator drives on the truth.
 - ``min_clearance_m``: the smallest footprint-to-obstacle distance seen over the run
   (:meth:`core.sim.Simulator.clearance_m`, 0 while touching), sampled at the start, after
-  every ``clearance_every`` steps and at every step in contact (a query costs about 160 us,
-  some 60 % of a P3-AT step on BARN, hence the option);
+  every ``clearance_every`` steps (5 by default; 0 never samples and gives ``null``) and at
+  every step in contact (a query costs about 160 us, some 60 % of a P3-AT step on BARN, hence
+  the option);
 - ``spl``: success weighted by path length, ``success * L / max(path, L)`` with ``L`` the
   reference (shortest) path length; ``null`` unless the caller supplies ``L``;
 - ``barn_score``: BARN's per-run score (:mod:`core.bench.barn`), only in BARN runs.
@@ -57,7 +58,7 @@ class EpisodeConfig:
     record_explain: bool = False
     end_within_m: float | None = None
     end_on_collision: bool = False
-    clearance_every: int = 1
+    clearance_every: int = 5
 
 
 @dataclass(slots=True)
@@ -195,8 +196,9 @@ def run_episode(
     last_steer: float | None = None
     prev = sim.pose
     steps = 0
-    every = max(1, cfg.clearance_every)
-    min_clear = sim.clearance_m()
+    # clearance_every = 0: never sampled (profiling the loop itself); min_clearance_m is null.
+    every = cfg.clearance_every
+    min_clear = sim.clearance_m() if every > 0 else math.inf
     ended_within = False
     for _ in range(math.ceil(cfg.max_time_s / cfg.control_period_s)):
         # A cycle that finds the goal reached sends nothing: the episode ends there.
@@ -221,7 +223,7 @@ def run_episode(
         path += math.hypot(pose.x_m - prev.x_m, pose.y_m - prev.y_m)
         prev = pose
         # A contact always samples (clearance 0), so sparse sampling never hides a collision.
-        if steps % every == 0 or sim.in_contact:
+        if every > 0 and (steps % every == 0 or sim.in_contact):
             min_clear = min(min_clear, sim.clearance_m())
         if trace is not None:
             trace.time_s.append(sim.time_s)

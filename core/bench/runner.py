@@ -235,7 +235,16 @@ def profile(
     for seed in range(repeats):
         nav = make_navigator("bbfh", robot)
         t0 = time.perf_counter()
-        res = run_episode(world_map, robot, start, goal, nav, SimConfig(seed=seed))
+        # The loop alone: no clearance probe (a metric, not part of the control cycle).
+        res = run_episode(
+            world_map,
+            robot,
+            start,
+            goal,
+            nav,
+            SimConfig(seed=seed),
+            EpisodeConfig(clearance_every=0),
+        )
         wall = time.perf_counter() - t0
         step_medians.append(res.step_time_us["median"])
         step_p99s.append(res.step_time_us["p99"])
