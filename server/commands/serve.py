@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import socket
 import sys
 
 __all__ = ["register"]
@@ -74,14 +75,28 @@ def _serve(args: argparse.Namespace) -> int:
     except (SettingsError, ValueError) as exc:
         print(f"nfnav: error: {exc}", file=sys.stderr)
         return 2
+    # Bind first, so that --port 0 prints the port the system picked.
+    family = socket.AF_INET6 if ":" in settings.host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((settings.host, settings.port))
+    except OSError as exc:
+        sock.close()
+        print(
+            f"nfnav: error: cannot listen on {settings.host}:{settings.port}: {exc}; "
+            "choose another --port (0 picks a free one)",
+            file=sys.stderr,
+        )
+        return 2
+    port = sock.getsockname()[1]
     host = settings.host if ":" not in settings.host else f"[{settings.host}]"
-    url = f"http://{host}:{settings.port}/"
+    url = f"http://{host}:{port}/"
     print(f"nfnav console: {url}?token={settings.token}", flush=True)
     print(f"control token: {settings.token}" + (" (generated)" if settings.token_generated else ""))
     print(f"map {app.state.session.map.name}, speed {settings.speed_label}", flush=True)
     if settings.viser:
         print("3D view: served beside the console (its address: GET /api/session)", flush=True)
-    uvicorn.run(
-        app, host=settings.host, port=settings.port, log_level="warning", ws="websockets-sansio"
-    )
+    config = uvicorn.Config(app, log_level="warning", ws="websockets-sansio")
+    uvicorn.Server(config).run(sockets=[sock])
     return 0
