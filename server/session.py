@@ -334,9 +334,21 @@ class RobotSession:
         p = cyc.true_pose
         self.trajectory.append((self.sim.time_s, p.x_m, p.y_m, p.heading_rad))
         if cyc.goal_reached and self.mode == "auto" and self.run_state == "running":
+            self._come_to_rest()
             self.run_state = "finished"
         self.touch()
         return cyc
+
+    def _come_to_rest(self, max_s: float = 3.0) -> None:
+        """At the goal: keep sending stop until the robot stands still (bounded), so a
+        finished run shows the robot at rest and not frozen mid-deceleration."""
+        period = self.loop.control_period_s
+        for _ in range(int(max_s / period)):
+            if abs(self.sim.speed_mps) < 1e-3 and abs(self.sim.turn_rate_radps) < 1e-3:
+                return
+            self.loop.act(Command.stop())
+            p = self.sim.pose
+            self.trajectory.append((self.sim.time_s, p.x_m, p.y_m, p.heading_rad))
 
     def ensure_task(self) -> None:
         if self._task is None or self._task.done():

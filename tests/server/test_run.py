@@ -99,3 +99,10 @@ def test_real_time_pacing(tmp_path: object) -> None:
         sim_s = c.post("/api/run/pause", headers=AUTH).json()["time_s"]
     # 4x real time for 0.5 s of wall time: about 2 s simulated (coarse: shared CPU).
     assert 1.0 <= sim_s <= 2.4
+
+
+def test_a_finished_run_leaves_the_robot_at_rest(client: TestClient) -> None:
+    client.put("/api/run/speed", json={"speed": "max"}, headers=AUTH)
+    client.post("/api/run/start", headers=AUTH)
+    st = wait_for(client, lambda s: s["run_state"] == "finished", timeout_s=60.0)
+    assert abs(st["speed_mps"]) < 1e-3
