@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Protocol, runtime_checkable
 
 from core.maps.model import Map
@@ -36,9 +37,10 @@ ODD_INPUT_ERRORS = (ValueError, FloatingPointError, IndexError)
 class NavigatorShell:
     """What every navigator here shares: a ``step`` that never raises on odd input.
 
-    Subclasses implement ``_step``; a NaN pose or a sonar array of the wrong length
-    raises one of :data:`ODD_INPUT_ERRORS` inside it, which ``step`` turns into a stop
-    (recording the error for ``explain``) so the control loop never dies of bad input.
+    Subclasses implement ``_step``, which sees only finite positions: a NaN pose (checked
+    here) or a sonar array of the wrong length raises one of :data:`ODD_INPUT_ERRORS`,
+    which ``step`` turns into a stop (recording the error for ``explain``), so the control
+    loop never dies of bad input.
     """
 
     _goal_reached: bool = False
@@ -52,6 +54,9 @@ class NavigatorShell:
 
     def step(self, observation: Observation) -> Command:
         try:
+            pose = observation.pose
+            if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)):
+                raise ValueError("pose is not finite")
             command = self._step(observation)
         except ODD_INPUT_ERRORS as exc:
             self._last_error = f"{type(exc).__name__}: {exc}"

@@ -141,8 +141,6 @@ class BBFHNavigator(NavigatorShell):
     # -- internals ------------------------------------------------------------------------
     def _step(self, obs: Observation) -> Command:
         pose = obs.pose
-        if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)):
-            raise ValueError("pose is not finite")
         self.sonar_grid.update(obs)
         window = self.grid.active_window_view(pose.x_m, pose.y_m)
         forces = self.sectors.forces(window, pose.heading_rad)

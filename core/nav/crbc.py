@@ -168,8 +168,6 @@ class CRBCNavigator(NavigatorShell):
 
     def _step(self, obs: Observation) -> Command:
         pose = obs.pose
-        if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)):
-            raise ValueError("pose is not finite")
         p = self.params
         ranges = self.ring.checked_ranges(obs)
         forces = self.scan.forces(obs, ranges)

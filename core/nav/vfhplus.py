@@ -254,8 +254,6 @@ class VFHPlusNavigator(NavigatorShell):
 
     def _step(self, obs: Observation) -> Command:
         pose = obs.pose
-        if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)):
-            raise ValueError("pose is not finite")
         p = self.params
         self.updater.update(obs)
         window = self.grid.active_window_view(pose.x_m, pose.y_m)
