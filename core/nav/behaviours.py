@@ -95,10 +95,6 @@ class Behaviours:
         turn, speed_out = self.obstacle_avoidance.evaluate_one((forces.north,))
         return BehaviourOutput(turn_deg=sign * turn, speed_factor=(speed_out + 1.0) / 2.0)
 
-    def avoid_speed(self, forces: SectorForces) -> float:
-        _, speed_out = self.obstacle_avoidance.evaluate_one((forces.north,))
-        return (speed_out + 1.0) / 2.0
-
     def follow_wall(self, forces: SectorForces, left: bool) -> BehaviourOutput:
         if left:
             side = forces.west + forces.north_west

@@ -50,7 +50,7 @@ def test_obstacle_avoidance_turns_away_from_loaded_side(b):
 
 
 def test_obstacle_avoidance_speed_falls_with_north_force(b):
-    speeds = [b.avoid_speed(forces(north=f)) for f in (0.0, 2.5, 6.0)]
+    speeds = [b.avoid_toward(forces(north=f), 1.0).speed_factor for f in (0.0, 2.5, 6.0)]
     assert speeds[0] > 0.95 and speeds[1] == pytest.approx(0.5, abs=0.05) and speeds[2] < 0.3
 
 

@@ -61,7 +61,6 @@ class BBFHParams:
     subgoal_distance_m: float = 2.0
     max_steering_deg: float = 30.0
     oa_side_margin: float = 0.5
-    oa_small_turn_deg: float = 15.0
     oa_flip_ratio: float = 2.0
     goal_tolerance_m: float = 0.3
     skid_turn_gain: float = 1.5
