@@ -14,24 +14,14 @@ import pytest
 from core.drivers.backend import P3ATRobot
 from core.drivers.emulator import DeviceServer
 from core.nav.registry import make_navigator
+from core.robot_loop import world_pose
 from core.robots import load_robot
-from core.types import Pose2D
 
 from .emulator_helpers import START, device
 
 # Over TCP the goal lies beyond the box that stands 2.5 m ahead (an avoidance); over the
 # pty a nearer one keeps the test short (the serial path itself is what it checks).
 GOALS_XY_M = {False: (4.0, 1.0), True: (1.5, 0.5)}
-
-
-def world_pose(start: Pose2D, odometry: Pose2D) -> Pose2D:
-    """T_world_robot = T_world_start * T_start_robot (odometry starts at the start pose)."""
-    c, s = math.cos(start.heading_rad), math.sin(start.heading_rad)
-    return Pose2D(
-        start.x_m + c * odometry.x_m - s * odometry.y_m,
-        start.y_m + s * odometry.x_m + c * odometry.y_m,
-        start.heading_rad + odometry.heading_rad,
-    )
 
 
 @pytest.mark.parametrize("pty", [False, True], ids=["tcp", "pty"])
