@@ -176,6 +176,7 @@ class ControlLoop:
         self.goal_xy_m = goal_xy_m
         self.control_period_s = control_period_s
         self.localisation = localisation
+        self._in_control = True  # the navigator's previous command was the one sent
         if localisation is not None:
             # The first readings (t = 0) seed the attitude and the first estimate.
             localisation.poll(sim, 0.0)
@@ -219,6 +220,9 @@ class ControlLoop:
         ``act=False`` nothing is sent and time does not move (a goal check).
         """
         obs = self.observe()
+        if not self._in_control:
+            obs = replace(obs, in_control=False)
+        self._in_control = override is None
         t0 = time.perf_counter_ns()
         nav_command = self.navigator.step(obs)
         step_us = (time.perf_counter_ns() - t0) / 1000.0

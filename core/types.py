@@ -64,7 +64,9 @@ class Observation:
     the loop). ``sonar_ranges_m[i]`` is the latest range of sonar ``i`` of the robot's
     :class:`~core.robots.RobotSpec`; ``sonar_fresh[i]`` says whether it was measured since the
     previous observation (partial sweeps: only fresh readings update the grid). A range at or
-    beyond the sonar's maximum means "no echo".
+    beyond the sonar's maximum means "no echo". ``in_control`` is False while something
+    else drives (teleop, the stop mode): the navigator's commands were not sent, so a robot
+    standing still is not a trap.
     """
 
     time_s: float
@@ -75,3 +77,4 @@ class Observation:
     speed_mps: float = 0.0
     turn_rate_radps: float = 0.0
     extras: dict[str, object] = field(default_factory=dict)
+    in_control: bool = True

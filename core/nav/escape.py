@@ -44,6 +44,17 @@ class EscapeMonitor:
         self._wall_seen_s = 0.0
         self._cooldown_until_s = 0.0
 
+    def suspend(self) -> None:
+        """Someone else drives (teleop, stop): end any manoeuvre and forget the motion and
+        progress history, keeping the counts. The next :meth:`update` starts afresh."""
+        self.state = "idle"
+        self.trigger = ""
+        self.steps_left = 0
+        self.wall_side = ""
+        self._positions.clear()
+        self._best_distance_m = math.inf
+        self._trap_distance_m = math.inf
+
     @property
     def reversing(self) -> bool:
         return self.state == "reverse"
