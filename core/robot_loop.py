@@ -1,10 +1,21 @@
-"""One episode on a robot backend (a real or emulated P3-AT), paced by the robot's packets.
+"""The control cycle on a robot backend (a real or emulated P3-AT), paced by its packets.
 
-The same cycle as :mod:`core.loop`: read the newest reading, navigate, send. Odometry starts
-at zero when the link opens, so the world pose is ``T_world_start * T_start_robot``: the
-start pose given by the caller composed with the odometry. The loop stops the robot when
-the goal is reached, when ``max_time_s`` passes, and on any exit (the backend's own
-safety also stops it on a lost link or missing packets).
+The same cycle as :mod:`core.loop`: read the newest reading, localise, navigate, send.
+
+Frames: odometry starts at zero where the link opened, so the robot's world pose is
+``T_world_anchor * T_anchor_robot`` with the anchor placed at the start pose given by the
+caller. :meth:`RobotLoop.set_pose` moves the anchor so that the robot's current pose is the
+one given (an operator saying "the robot stands here"); a reconnection (odometry restarts
+at zero) re-anchors at the last known pose, so the track continues.
+
+With a sensor hub (``P3ATRobot.connect(url, hub_url=...)``) a :class:`HubLocalisation`
+feeds the fusion localiser with the hub's IMU samples at their own times, the wheel speeds
+of the SIPs and each new RSSI reading; the navigator then drives on the estimate, the
+odometry pose is kept beside it (``Cycle.true_pose``: hardware has no ground truth).
+
+:func:`run_on_robot` is one episode (``nfnav run --backend p3at``): it stops the robot when
+the goal is reached, when ``max_time_s`` passes, and on any exit (the backend's own safety
+also stops it on a lost link or missing packets).
 """
 
 from __future__ import annotations
@@ -12,21 +23,93 @@ from __future__ import annotations
 import math
 import statistics
 import time
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 from core.bench.episode import steering_measure
+from core.loc.localiser import (
+    EncoderSample,
+    Estimate,
+    FusionLocaliser,
+    ImuSample,
+    Localiser,
+    LocaliserParams,
+    LocInput,
+)
+from core.loc.params import load_localiser_params
+from core.loop import ONBOARD_LOCALISER_PARAMS, Cycle
+from core.maps.model import AccessPoint
 from core.nav.base import Navigator
 from core.robots import RobotSpec
 from core.types import Command, Observation, Pose2D
 
+__all__ = [
+    "HubLocalisation",
+    "RobotBackend",
+    "RobotLoop",
+    "RobotRunResult",
+    "make_hub_localisation",
+    "relative_pose",
+    "run_on_robot",
+    "world_pose",
+]
+
+
+class ImuLike(Protocol):
+    @property
+    def accel_mps2(self) -> tuple[float, float, float]: ...
+    @property
+    def gyro_radps(self) -> tuple[float, float, float]: ...
+    @property
+    def mag_ut(self) -> tuple[float, float, float]: ...
+
+
+class TimedImuLike(Protocol):
+    @property
+    def hub_time_s(self) -> float: ...
+    @property
+    def sample(self) -> ImuLike: ...
+
+
+class RssiLike(Protocol):
+    @property
+    def ap_id(self) -> str: ...
+    @property
+    def dbm(self) -> float: ...
+
+
+class TimedRssiLike(Protocol):
+    @property
+    def host_time_s(self) -> float: ...
+    @property
+    def sample(self) -> RssiLike: ...
+
+
+class HubReadingLike(Protocol):
+    @property
+    def imu(self) -> Sequence[TimedImuLike]: ...
+    @property
+    def rssi(self) -> Mapping[str, TimedRssiLike]: ...
+
 
 class RobotReadingLike(Protocol):
     @property
+    def time_s(self) -> float: ...
+    @property
     def odometry(self) -> Pose2D: ...
-
     @property
     def stalled(self) -> bool: ...
+    @property
+    def sip_count(self) -> int: ...
+    @property
+    def reconnects(self) -> int: ...
+    @property
+    def left_wheel_mps(self) -> float: ...
+    @property
+    def right_wheel_mps(self) -> float: ...
+    @property
+    def hub(self) -> HubReadingLike | None: ...
 
     def to_observation(
         self, goal_xy_m: tuple[float, float] | None, pose: Pose2D | None = None
@@ -43,6 +126,182 @@ class RobotBackend(Protocol):
     def stop(self, reason: str = ...) -> None: ...
 
 
+def world_pose(start: Pose2D, odometry: Pose2D) -> Pose2D:
+    """T_world_robot = T_world_start * T_start_robot."""
+    c, s = math.cos(start.heading_rad), math.sin(start.heading_rad)
+    return Pose2D(
+        start.x_m + c * odometry.x_m - s * odometry.y_m,
+        start.y_m + s * odometry.x_m + c * odometry.y_m,
+        start.heading_rad + odometry.heading_rad,
+    )
+
+
+def relative_pose(base: Pose2D, pose: Pose2D) -> Pose2D:
+    """T_base_pose = inverse(T_world_base) * T_world_pose (the inverse of :func:`world_pose`)."""
+    c, s = math.cos(base.heading_rad), math.sin(base.heading_rad)
+    dx, dy = pose.x_m - base.x_m, pose.y_m - base.y_m
+    return Pose2D(c * dx + s * dy, -s * dx + c * dy, pose.heading_rad - base.heading_rad)
+
+
+def _anchor_for(pose: Pose2D, odometry: Pose2D) -> Pose2D:
+    """The anchor A with ``world_pose(A, odometry) == pose``."""
+    heading = pose.heading_rad - odometry.heading_rad
+    c, s = math.cos(heading), math.sin(heading)
+    return Pose2D(
+        pose.x_m - (c * odometry.x_m - s * odometry.y_m),
+        pose.y_m - (s * odometry.x_m + c * odometry.y_m),
+        heading,
+    )
+
+
+class HubLocalisation:
+    """The fusion localiser fed from robot readings (see the module docstring).
+
+    Each IMU sample is one localiser step over the hub-clock time since the previous one
+    (the hub's clock, not the arrival time, so serial batching does not distort rates);
+    the newest wheel speeds ride with the batch's last sample, and an RSSI reading is
+    used once (when its arrival time is newer than the last one fed). Readings without
+    IMU samples still step the localiser on the encoders, over the SIP-clock time.
+    ``hard_iron_ut`` is removed from the magnetometer (body FRD, µT).
+    """
+
+    def __init__(self, localiser: Localiser, hard_iron_ut: tuple[float, float, float]) -> None:
+        self.localiser = localiser
+        self.hard_iron_ut = hard_iron_ut
+        self.estimate: Estimate | None = None
+        self._last_imu_s: float | None = None
+        self._last_sip_s: float | None = None
+        self._rssi_seen_s: dict[str, float] = {}
+
+    def feed(self, reading: RobotReadingLike) -> Estimate | None:
+        encoders = EncoderSample(left_mps=reading.left_wheel_mps, right_mps=reading.right_wheel_mps)
+        hub = reading.hub
+        rssi: tuple[tuple[str, float], ...] = ()
+        samples: Sequence[TimedImuLike] = ()
+        if hub is not None:
+            samples = hub.imu
+            fresh = []
+            for ap, heard in hub.rssi.items():
+                if heard.host_time_s > self._rssi_seen_s.get(ap, -math.inf):
+                    self._rssi_seen_s[ap] = heard.host_time_s
+                    fresh.append((heard.sample.ap_id, heard.sample.dbm))
+            rssi = tuple(fresh)
+        sip_dt = 0.0 if self._last_sip_s is None else max(0.0, reading.time_s - self._last_sip_s)
+        self._last_sip_s = reading.time_s
+        if not samples:
+            self.estimate = self.localiser.step(LocInput(sip_dt, None, encoders, rssi))
+            return self.estimate
+        hx, hy, hz = self.hard_iron_ut
+        last = len(samples) - 1
+        for i, timed in enumerate(samples):
+            t = timed.hub_time_s
+            dt = 0.0 if self._last_imu_s is None else max(0.0, t - self._last_imu_s)
+            self._last_imu_s = t
+            s = timed.sample
+            m = s.mag_ut
+            imu = ImuSample(s.accel_mps2, s.gyro_radps, (m[0] - hx, m[1] - hy, m[2] - hz))
+            self.estimate = self.localiser.step(
+                LocInput(dt, imu, encoders if i == last else None, rssi if i == last else ())
+            )
+        return self.estimate
+
+
+def make_hub_localisation(
+    start: Pose2D,
+    access_points: Sequence[AccessPoint],
+    params: LocaliserParams | None = None,
+    hard_iron_ut: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> HubLocalisation:
+    """The fusion localiser (:data:`core.loop.ONBOARD_LOCALISER_PARAMS` unless given)
+    started at ``start`` with the map's access points."""
+    lp = replace(params or load_localiser_params(ONBOARD_LOCALISER_PARAMS), initial_pose=start)
+    return HubLocalisation(FusionLocaliser(lp, tuple(access_points)), hard_iron_ut)
+
+
+class RobotLoop:
+    """Sense, decide and act once per robot packet; the same :class:`~core.loop.Cycle` out
+    as :class:`core.loop.ControlLoop` (``true_pose`` = the odometry's world pose)."""
+
+    def __init__(
+        self,
+        robot: RobotBackend,
+        navigator: Navigator,
+        goal_xy_m: tuple[float, float] | None,
+        start: Pose2D,
+        control_period_s: float = 0.1,
+        localisation: HubLocalisation | None = None,
+    ) -> None:
+        self.robot = robot
+        self.navigator = navigator
+        self.goal_xy_m = goal_xy_m
+        self.control_period_s = control_period_s
+        self.localisation = localisation
+        self.last_reading: RobotReadingLike | None = None
+        self.last_sent = False
+        self._in_control = True  # the navigator's previous command was the one sent
+        self._anchor = start
+        self._pose = start
+        self._pending_pose: Pose2D | None = start
+        self._reconnects: int | None = None
+        self._sips = 0
+
+    @property
+    def estimate(self) -> Estimate | None:
+        return self.localisation.estimate if self.localisation is not None else None
+
+    @property
+    def pose(self) -> Pose2D:
+        """The odometry's world pose at the latest reading."""
+        return self._pose
+
+    @property
+    def placed_pose(self) -> Pose2D:
+        """The pose the next reading will be placed at: a pending :meth:`set_pose`, or the
+        current one."""
+        return self._pending_pose if self._pending_pose is not None else self._pose
+
+    def set_pose(self, pose: Pose2D) -> None:
+        """From the next reading on, the robot's current pose is ``pose``."""
+        self._pending_pose = pose
+
+    def observe(self) -> tuple[RobotReadingLike, Observation]:
+        reading = self.robot.read()
+        restarted = (
+            self._reconnects is not None and reading.reconnects != self._reconnects
+        ) or reading.sip_count < self._sips
+        self._reconnects, self._sips = reading.reconnects, reading.sip_count
+        if restarted and self._pending_pose is None:
+            self._pending_pose = self._pose  # odometry restarted: continue the track
+        if self._pending_pose is not None:
+            self._anchor = _anchor_for(self._pending_pose, reading.odometry)
+            self._pending_pose = None
+        self._pose = world_pose(self._anchor, reading.odometry)
+        self.last_reading = reading
+        estimate = self.localisation.feed(reading) if self.localisation is not None else None
+        pose = estimate.pose if estimate is not None else self._pose
+        return reading, reading.to_observation(self.goal_xy_m, pose)
+
+    def act(self, command: Command) -> None:
+        self.last_sent = self.robot.send(command)
+
+    def cycle(self, override: Command | None = None, act: bool = True) -> Cycle:
+        """One cycle on the newest reading; ``override`` replaces the navigator's command."""
+        _, obs = self.observe()
+        if not self._in_control:
+            obs = replace(obs, in_control=False)
+        self._in_control = override is None
+        t0 = time.perf_counter_ns()
+        nav_command = self.navigator.step(obs)
+        step_us = (time.perf_counter_ns() - t0) / 1000.0
+        reached = self.navigator.goal_reached
+        command = override if override is not None else nav_command
+        if reached and override is None:
+            command = Command.stop()
+        if act:
+            self.act(command)
+        return Cycle(obs, command, nav_command, step_us, self._pose, reached, self.estimate)
+
+
 @dataclass(frozen=True, slots=True)
 class RobotRunResult:
     success: bool
@@ -55,16 +314,7 @@ class RobotRunResult:
     control_power: float
     step_time_us: dict[str, float]
     stop_reason: str
-
-
-def world_pose(start: Pose2D, odometry: Pose2D) -> Pose2D:
-    """T_world_robot = T_world_start * T_start_robot."""
-    c, s = math.cos(start.heading_rad), math.sin(start.heading_rad)
-    return Pose2D(
-        start.x_m + c * odometry.x_m - s * odometry.y_m,
-        start.y_m + s * odometry.x_m + c * odometry.y_m,
-        start.heading_rad + odometry.heading_rad,
-    )
+    final_pose: Pose2D
 
 
 def run_on_robot(
@@ -75,8 +325,10 @@ def run_on_robot(
     goal_xy_m: tuple[float, float],
     max_time_s: float,
     packet_timeout_s: float = 0.3,
+    localisation: HubLocalisation | None = None,
 ) -> RobotRunResult:
     navigator.reset(None)
+    loop = RobotLoop(robot, navigator, goal_xy_m, start, localisation=localisation)
     t0 = time.monotonic()
     steps = stalls = 0
     path = 0.0
@@ -91,25 +343,24 @@ def run_on_robot(
     try:
         while time.monotonic() - t0 < max_time_s:
             robot.wait_next(packet_timeout_s)
-            reading = robot.read()
-            pose = world_pose(start, reading.odometry)
+            cyc = loop.cycle(act=False)
+            pose = cyc.observation.pose
             if prev is not None:
                 path += math.hypot(pose.x_m - prev.x_m, pose.y_m - prev.y_m)
             prev = pose
-            if reading.stalled and not was_stalled:
+            stalled = loop.last_reading is not None and loop.last_reading.stalled
+            if stalled and not was_stalled:
                 stalls += 1
-            was_stalled = reading.stalled
-            ts = time.perf_counter_ns()
-            command = navigator.step(reading.to_observation(goal_xy_m, pose))
-            step_us.append((time.perf_counter_ns() - ts) / 1000.0)
-            if navigator.goal_reached:
+            was_stalled = stalled
+            step_us.append(cyc.step_time_us)
+            if cyc.goal_reached:
                 reason = "goal reached"
                 break
-            robot.send(command)
+            loop.act(cyc.command)
             steps += 1
             now = time.monotonic()
-            steer, steer_norm = steering_measure(command, spec)
-            u_v = command.speed_mps / spec.cruise_speed_mps
+            steer, steer_norm = steering_measure(cyc.command, spec)
+            u_v = cyc.command.speed_mps / spec.cruise_speed_mps
             power += (u_v * u_v + steer_norm * steer_norm) * (now - last_t)
             last_t = now
             if last_steer is not None:
@@ -132,4 +383,5 @@ def run_on_robot(
             "p99": times[min(len(times) - 1, int(0.99 * len(times)))],
         },
         stop_reason=reason,
+        final_pose=pose,
     )

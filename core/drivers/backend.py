@@ -60,7 +60,14 @@ class RobotReading:
     battery_v: float
     stalled: bool
     sip_count: int
+    left_wheel_mps: float = 0.0
+    right_wheel_mps: float = 0.0
     hub: HubReading | None = None
+
+    @property
+    def reconnects(self) -> int:
+        """How often the link was re-established (odometry restarts at each)."""
+        return self.link.reconnects
 
     def to_observation(
         self, goal_xy_m: tuple[float, float] | None, pose: Pose2D | None = None
@@ -147,6 +154,8 @@ class P3ATRobot:
             battery_v=raw.battery_v,
             stalled=raw.left_stalled or raw.right_stalled,
             sip_count=raw.sip_count,
+            left_wheel_mps=raw.left_wheel_mps,
+            right_wheel_mps=raw.right_wheel_mps,
             hub=self.hub.read() if self.hub is not None else None,
         )
 
