@@ -1,7 +1,8 @@
 """The FastAPI app factory: routes, websocket, error translation, the session's lifetime.
 
-``create_app(settings)`` builds one robot session (simulator backend, navigator from
-``core.nav.registry``, control loop) and starts its run-loop task with the app's lifespan.
+``create_app(settings)`` builds one robot session (the simulator, or a P3-AT it connects to
+for ``backend="p3at"``; navigator from ``core.nav.registry``; control loop) and starts its
+run-loop task with the app's lifespan.
 Errors of :mod:`server.errors` become ``{"type": "error", "detail": ...}`` with their
 status code. With ``settings.viser`` the 3D view (:mod:`server.viser_view`) runs for the
 app's lifetime too. The built web client (``web/dist``), when present, is served at ``/``.
@@ -20,6 +21,7 @@ from fastapi.staticfiles import StaticFiles
 
 import server
 from core.bench.runner import default_maps_dir
+from core.drivers.backend import P3ATRobot
 from core.maps import Map, MapFormatError, load_map
 from core.robots import load_robot, robot_names
 from server.api.routes import lease, maps, mode, params, run, state, tuning, world
@@ -30,7 +32,13 @@ from server.settings import Settings, SettingsError
 from server.viser_view import ViewParams, ViserView
 from server.ws import router as ws_router
 
-__all__ = ["build_openapi", "create_app", "default_web_dir", "resolve_map_spec"]
+__all__ = [
+    "build_openapi",
+    "connect_hardware",
+    "create_app",
+    "default_web_dir",
+    "resolve_map_spec",
+]
 
 
 def default_web_dir() -> Path:
@@ -52,6 +60,17 @@ def resolve_map_spec(spec: str) -> Map:
         raise SettingsError(f"map {spec!r}: {exc}") from exc
 
 
+def connect_hardware(settings: Settings) -> P3ATRobot | None:
+    """Connect to the robot (and hub) of a ``p3at`` backend, blocking; ``None`` for sim.
+
+    Raises :class:`core.drivers.errors.DriverError` (the message names the port) when the
+    robot does not answer.
+    """
+    if settings.backend != "p3at" or settings.robot_url is None:
+        return None
+    return P3ATRobot.connect(settings.robot_url, hub_url=settings.hub_url)
+
+
 def _add_routes(app: FastAPI) -> None:
     for module in (run, mode, world, maps, params, tuning, state, lease):
         app.include_router(module.router)
@@ -67,10 +86,23 @@ def build_openapi() -> dict[str, Any]:
 
 def create_app(settings: Settings) -> FastAPI:
     world_map = resolve_map_spec(settings.map_spec)
-    robot_name = settings.robot or world_map.robot
+    # A robot backend drives the robot it is: the map's robot is the simulator's choice.
+    default_robot = "p3at" if settings.backend == "p3at" else world_map.robot
+    robot_name = settings.robot or default_robot
     if robot_name not in robot_names():
         raise SettingsError(f"robot {robot_name!r}: choose one of {', '.join(robot_names())}")
-    session = RobotSession(settings, world_map, load_robot(robot_name))
+    if settings.backend == "p3at" and robot_name != "p3at":
+        raise SettingsError(
+            f"robot {robot_name!r}: the p3at backend drives a P3-AT (leave --robot out or give "
+            "--robot p3at)"
+        )
+    hardware = connect_hardware(settings)
+    try:
+        session = RobotSession(settings, world_map, load_robot(robot_name), hardware)
+    except BaseException:
+        if hardware is not None:
+            hardware.close()
+        raise
     view = ViserView(session, ViewParams(port=settings.viser_port)) if settings.viser else None
 
     @asynccontextmanager

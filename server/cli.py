@@ -3,6 +3,7 @@
     nfnav run   --map FILE [--start NAME|x,y,deg] [--goal NAME|x,y] [--robot p3at|car]
                 [--controller bbfh] [--noise none|thesis|SPEC] [--seed N] [--max-time S]
                 [--plot PNG] [--json] [--size WxH | --resolution M] [--pose truth|estimate]
+    nfnav run   --backend p3at --port URL [--hub URL [--hard-iron X,Y,Z]] --map FILE ...
     nfnav bench [--maps DIR_OR_FILES...] [--worlds barn:DIR] [--robots ...]
                 [--controllers ...] [--noise ...] [--seeds N] [--workers N | --ray ADDRESS]
                 [--max-time S] [--report DIR] [--json]
@@ -206,7 +207,8 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
     """``run --backend p3at --port URL``: the same navigator on a real or emulated P3-AT."""
     from core.drivers.backend import P3ATRobot
     from core.drivers.errors import DriverError
-    from core.robot_loop import run_on_robot
+    from core.robot_loop import make_hub_localisation, run_on_robot
+    from server.settings import SettingsError, parse_vector
 
     if not args.port:
         raise UsageError(
@@ -219,21 +221,33 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
     _controller(args.controller)
     if args.max_time <= 0:
         raise UsageError(f"--max-time {args.max_time}: must be > 0 seconds")
+    try:
+        hard_iron = parse_vector(args.hard_iron, "--hard-iron")
+    except SettingsError as exc:
+        raise UsageError(str(exc)) from None
+    if args.hard_iron is not None and not args.hub:
+        raise UsageError("--hard-iron is the hub magnetometer's offset: give --hub URL too")
     robot_spec = load_robot("p3at")
     nav = make_navigator(args.controller, robot_spec)
+    start_pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
     try:
-        robot = P3ATRobot.connect(args.port)
+        robot = P3ATRobot.connect(args.port, hub_url=args.hub)
     except (DriverError, OSError) as exc:
-        print(f"nfnav: cannot connect to the P3-AT at {args.port}: {exc}", file=sys.stderr)
+        where = args.port + (f" (hub {args.hub})" if args.hub else "")
+        print(f"nfnav: cannot connect to the P3-AT at {where}: {exc}", file=sys.stderr)
         return 1
+    localisation = None
+    if args.hub:
+        localisation = make_hub_localisation(start_pose, world_map.access_points, None, hard_iron)
     try:
         res = run_on_robot(
             robot,
             robot_spec,
             nav,
-            Pose2D(start.x_m, start.y_m, start.heading_rad),
+            start_pose,
             (goal.x_m, goal.y_m),
             args.max_time,
+            localisation=localisation,
         )
     finally:
         robot.close()
@@ -254,6 +268,13 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
         "escapes": _escapes(nav.explain()),
         "backend": "p3at",
         "port": args.port,
+        "hub": args.hub,
+        "pose": "estimate" if localisation is not None else "odometry",
+        "final_pose": {
+            "x_m": round(res.final_pose.x_m, 3),
+            "y_m": round(res.final_pose.y_m, 3),
+            "heading_deg": round(math.degrees(res.final_pose.heading_rad), 2),
+        },
         "stop_reason": res.stop_reason,
     }
     if args.json:
@@ -484,6 +505,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--backend", default="sim", help="sim (the pymunk simulator) or p3at (a real robot)"
     )
     run.add_argument("--port", help="with --backend p3at: a serial device or socket://host:port")
+    run.add_argument(
+        "--hub",
+        help="with --backend p3at: the sensor hub's device or URL; its IMU and RSSI feed the "
+        "fusion localiser and the navigator drives on the estimate",
+    )
+    run.add_argument(
+        "--hard-iron", dest="hard_iron", help="hub magnetometer hard-iron offset x,y,z (µT)"
+    )
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--max-time", type=float, default=300.0, help="simulated seconds")
     run.add_argument("--plot", help="write the trajectory to this PNG")

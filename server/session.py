@@ -8,28 +8,36 @@ still steps so its grid keeps up), ``auto`` (the navigator's command), ``teleop`
 latest teleop command, or stop when none came for ``teleop_deadman_s`` of wall time) or
 ``lock:<behaviour>`` where the navigator offers ``lock_behaviour``.
 
-Stop and e-stop need no lease: they set mode ``stop`` at once (e-stop also pauses). All
-mutation happens on the event loop's thread, so a cycle never sees half an edit.
+Stop and e-stop need no lease: they set mode ``stop`` at once (e-stop also pauses).
+``stop_reason`` says why the robot is stopped (empty while it may move). All mutation
+happens on the event loop's thread, so a cycle never sees half an edit.
+
+The backend (:mod:`server.backends`) is the simulator or a P3-AT. A robot is paced by its
+own packets and cycles in every run state (only the command depends on the mode); speed
+factors and single steps are simulator-only; a lost link puts the session in stop with the
+driver's reason.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import math
 import time
 from collections import deque
 from dataclasses import replace
 
-import numpy as np
-
-from core.loop import ControlLoop, Cycle, OnboardLocalisation, make_onboard_localisation
+from core.drivers.backend import P3ATRobot
+from core.loop import Cycle
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
 from core.nav.registry import controller_names, make_navigator
 from core.robots import RobotSpec
-from core.sim import SimConfig, Simulator, parse_noise
 from core.types import Command, Pose2D
+from server.backends import Backend, CycleLoop
+from server.backends.p3at import P3ATBackend
+from server.backends.sim import SimBackend
 from server.errors import InvalidInputError, NotAllowedError
 from server.grid_codec import GridFrame, quantise
 from server.lease import Lease
@@ -46,6 +54,7 @@ BEHAVIOUR_LOCKS = (
     "wall_following_right",
 )
 _BASE_MODES = ("stop", "auto", "teleop")
+_log = logging.getLogger(__name__)
 _TRAJECTORY_POINTS = 20000
 _MAX_BATCH_WALL_S = 0.02  # at speed=max, yield to the websockets at least this often
 
@@ -79,7 +88,13 @@ def _start_goal(world_map: Map) -> tuple[StartPose, Goal | None]:
 class RobotSession:
     """See the module docstring."""
 
-    def __init__(self, settings: Settings, world_map: Map, robot: RobotSpec) -> None:
+    def __init__(
+        self,
+        settings: Settings,
+        world_map: Map,
+        robot: RobotSpec,
+        hardware: P3ATRobot | None = None,
+    ) -> None:
         self.settings = settings
         self.robot = robot
         self.lease = Lease()
@@ -91,12 +106,11 @@ class RobotSession:
         self.map = with_obstacle_ids(world_map)
         self.map_version = 1
         self.start, self.goal = _start_goal(self.map)
-        self.sim = self._make_sim(self._start_pose())
         self.navigator: Navigator = make_navigator(self.controller, robot)
-        self.loop = ControlLoop(self.sim, self.navigator, self._goal_xy())
-        self._rewire()
+        self.backend: Backend = self._make_backend(hardware)
         self.run_state = "idle"
         self.mode = "stop"
+        self.stop_reason = "stop is the default mode"
         self._teleop = Command.stop()
         self._teleop_wall_s = -math.inf
         self.seq = 0
@@ -111,9 +125,41 @@ class RobotSession:
         self._task: asyncio.Task[None] | None = None
 
     # -- construction helpers -------------------------------------------------------------
-    def _make_sim(self, pose: Pose2D) -> Simulator:
-        cfg = SimConfig(noise=parse_noise(self.noise_spec), seed=self.settings.seed)
-        return Simulator(self.map, self.robot, pose, cfg)
+    def _make_backend(self, hardware: P3ATRobot | None) -> Backend:
+        s = self.settings
+        if hardware is not None:
+            return P3ATBackend(
+                hardware,
+                self.map,
+                self.robot,
+                self._start_pose(),
+                self.navigator,
+                self._goal_xy(),
+                self.tuning.localiser_params,
+                control_period_s=s.control_period_s,
+                hard_iron_ut=s.hard_iron_ut,
+            )
+        return SimBackend(
+            self.map,
+            self.robot,
+            self._start_pose(),
+            self.navigator,
+            self._goal_xy(),
+            self.tuning.localiser_params,
+            noise=self.noise_spec,
+            seed=s.seed,
+            control_period_s=s.control_period_s,
+            localiser=s.localiser,
+        )
+
+    @property
+    def loop(self) -> CycleLoop:
+        return self.backend.loop
+
+    @property
+    def hardware(self) -> bool:
+        """A physical (or emulated) robot rather than the simulator."""
+        return self.backend.paced_by_robot
 
     def _start_pose(self) -> Pose2D:
         return Pose2D(self.start.x_m, self.start.y_m, self.start.heading_rad)
@@ -121,23 +167,9 @@ class RobotSession:
     def _goal_xy(self) -> tuple[float, float] | None:
         return None if self.goal is None else (self.goal.x_m, self.goal.y_m)
 
-    def _localisation(self) -> OnboardLocalisation | None:
-        """A fresh localiser started at the robot's pose (when the settings ask for one)."""
-        if not self.settings.localiser:
-            return None
-        rng = np.random.default_rng(self.settings.seed)
-        return make_onboard_localisation(
-            self.map, self.robot, self.sim.pose, rng, localiser_params=self.tuning.localiser_params
-        )
-
     def _rewire(self) -> None:
-        self.loop = ControlLoop(
-            self.sim,
-            self.navigator,
-            self._goal_xy(),
-            self.settings.control_period_s,
-            localisation=self._localisation(),
-        )
+        """A fresh loop (and localiser, where one runs) at the robot's pose."""
+        self.backend.rewire(self.navigator, self._goal_xy(), self.tuning.localiser_params)
 
     def touch(self) -> None:
         """Something visible changed without a cycle: publish a new state."""
@@ -156,9 +188,19 @@ class RobotSession:
             await asyncio.wait_for(self._published.wait(), timeout=timeout_s)
 
     # -- run control ----------------------------------------------------------------------
+    def _halt(self, reason: str) -> None:
+        self.stop_reason = reason
+        self.backend.halt(reason)
+
+    def _release(self) -> None:
+        """The operator asked for motion: lift the backend's stop (may refuse)."""
+        self.backend.release()
+        self.stop_reason = ""
+
     def start_run(self) -> None:
         if self.goal is None and self.mode == "stop":
             raise NotAllowedError("the map has no goal: set one with PUT /api/world/goal")
+        self._release()
         if self.mode == "stop":
             self.mode = "auto"  # "start" means: let the navigator drive
         self.run_state = "running"
@@ -167,9 +209,16 @@ class RobotSession:
     def pause(self) -> None:
         if self.run_state == "running":
             self.run_state = "paused"
+            if self.hardware:
+                self._halt("paused")
         self.touch()
 
     def step_once(self) -> None:
+        if self.hardware:
+            raise NotAllowedError(
+                "single steps are for the simulator: a robot moves in real time "
+                "(start and pause the run instead)"
+            )
         if self.run_state == "running":
             raise NotAllowedError("the run is going: pause it before single-stepping")
         self._cycle()
@@ -179,27 +228,36 @@ class RobotSession:
     def reset(self) -> None:
         self.run_state = "idle"
         self.mode = "stop"
-        self.sim.reset(self._start_pose())
+        self._halt("reset")
+        self.backend.reset(self._start_pose())
         self.navigator.reset(self.map)
         self._rewire()  # the localiser restarts at the start pose
         self.trajectory.clear()
         self.last_cycle = None
         self.touch()
 
-    def stop(self) -> None:
+    def stop(self, reason: str = "stopped by the operator") -> None:
         """Stop now: from any client, no lease needed. The next cycle sends stop."""
         self.mode = "stop"
         self._teleop = Command.stop()
-        self.sim.step(Command.stop(), 0.0)
+        self._halt(reason)
         self.touch()
 
     def estop(self) -> None:
-        self.stop()
+        """E-stop: the robot gets E_STOP at once (the simulator halts), the run pauses."""
+        self.mode = "stop"
+        self._teleop = Command.stop()
+        self.stop_reason = "emergency stop"
+        self.backend.e_stop(self.stop_reason)
         if self.run_state == "running":
             self.run_state = "paused"
         self.touch()
 
     def set_speed(self, factor: float | None) -> None:
+        if self.hardware and factor != 1.0:
+            raise NotAllowedError(
+                "a robot runs in real time: the speed factor is a simulator setting"
+            )
         self.speed_factor = factor
         self.touch()
 
@@ -230,28 +288,29 @@ class RobotSession:
         self._rewire()
 
     def set_mode(self, mode: str) -> None:
+        lock = getattr(self.navigator, "lock_behaviour", None)
         if mode.startswith("lock:"):
             behaviour = mode.removeprefix("lock:")
             if behaviour not in BEHAVIOUR_LOCKS:
                 raise InvalidInputError(
                     f"mode {mode!r}: lock one of {', '.join(BEHAVIOUR_LOCKS)} (lock:NAME)"
                 )
-            lock = getattr(self.navigator, "lock_behaviour", None)
             if not callable(lock):
                 raise NotAllowedError(
                     f"controller {self.controller!r} cannot lock a behaviour: "
                     "choose mode stop, auto or teleop"
                 )
-            lock(behaviour)
         elif mode not in _BASE_MODES:
             raise InvalidInputError(
                 f"mode {mode!r}: choose stop, auto, teleop or lock:BEHAVIOUR "
                 f"({', '.join(BEHAVIOUR_LOCKS)})"
             )
+        if mode == "stop":
+            self._halt("stopped by the operator (mode stop)")
         else:
-            lock = getattr(self.navigator, "lock_behaviour", None)
-            if callable(lock):
-                lock(None)
+            self._release()
+        if callable(lock):
+            lock(mode.removeprefix("lock:") if mode.startswith("lock:") else None)
         self.mode = mode
         if mode == "teleop":
             self._teleop, self._teleop_wall_s = Command.stop(), -math.inf
@@ -277,7 +336,7 @@ class RobotSession:
         """Replace the live map; the simulator and the loop see it from the next cycle."""
         self.map = with_obstacle_ids(world_map)
         self.map_version += 1
-        self.sim.set_map(self.map)
+        self.backend.set_map(self.map)
         if new_goal:
             self.goal = self.map.goals[0] if self.map.goals else None
             self.loop.goal_xy_m = self._goal_xy()
@@ -288,37 +347,37 @@ class RobotSession:
         self.touch()
 
     def load_map(self, world_map: Map) -> None:
-        """Switch to another map: a fresh run at its first start."""
+        """Switch to another map: a fresh run at its first start (a robot is taken to stand
+        there: its odometry is re-anchored)."""
         self.map = with_obstacle_ids(world_map)
         self.map_version += 1
         self.start, self.goal = _start_goal(self.map)
-        self.sim = self._make_sim(self._start_pose())
+        self.backend.load_map(self.map, self._start_pose())
         self.navigator.reset(self.map)
         self._rewire()
         self.reset()
 
     def set_start(self, start: StartPose) -> None:
+        """The start of the next run; a robot is taken to stand there now (its odometry is
+        re-anchored and the localiser restarts) whatever the run state."""
         self.start = start
         self.map = self.map.with_start(start)
         self.map_version += 1
-        if self.run_state == "idle":
-            self.sim.reset(self._start_pose())
+        if self.hardware or self.run_state == "idle":
+            self.backend.place(self._start_pose())
             self._rewire()
         self.touch()
 
     # -- parameters -----------------------------------------------------------------------
     def set_noise(self, spec: str) -> None:
-        try:
-            parse_noise(spec)
-        except ValueError as exc:
-            raise InvalidInputError(str(exc)) from None
+        self.backend.set_noise(spec)
         self.noise_spec = spec
-        # The simulator's config is frozen: rebuild it where the robot stands.
-        self.sim = self._make_sim(self.sim.pose)
         self._rewire()
 
     # -- the loop -------------------------------------------------------------------------
     def _override(self) -> Command | None:
+        if self.hardware and self.run_state != "running":
+            return Command.stop()
         if self.mode == "auto" or self.mode.startswith("lock:"):
             return None
         if self.mode == "teleop":
@@ -332,23 +391,25 @@ class RobotSession:
         self.last_cycle = cyc
         self.last_cycle_ms = (time.perf_counter() - t0) * 1000.0
         p = cyc.true_pose
-        self.trajectory.append((self.sim.time_s, p.x_m, p.y_m, p.heading_rad))
+        self.trajectory.append((self.backend.time_s, p.x_m, p.y_m, p.heading_rad))
         if cyc.goal_reached and self.mode == "auto" and self.run_state == "running":
-            self._come_to_rest()
+            self.stop_reason = "goal reached"
+            self.backend.come_to_rest(self._record)
             self.run_state = "finished"
+        lost = self.backend.link_stop_reason()
+        if lost is not None:
+            # The driver stopped the robot on its own: the console follows and says why.
+            self.mode = "stop"
+            self._teleop = Command.stop()
+            self.stop_reason = lost
+            if self.run_state == "running":
+                self.run_state = "paused"
         self.touch()
         return cyc
 
-    def _come_to_rest(self, max_s: float = 3.0) -> None:
-        """At the goal: keep sending stop until the robot stands still (bounded), so a
-        finished run shows the robot at rest and not frozen mid-deceleration."""
-        period = self.loop.control_period_s
-        for _ in range(int(max_s / period)):
-            if abs(self.sim.speed_mps) < 1e-3 and abs(self.sim.turn_rate_radps) < 1e-3:
-                return
-            self.loop.act(Command.stop())
-            p = self.sim.pose
-            self.trajectory.append((self.sim.time_s, p.x_m, p.y_m, p.heading_rad))
+    def _record(self) -> None:
+        p = self.backend.pose
+        self.trajectory.append((self.backend.time_s, p.x_m, p.y_m, p.heading_rad))
 
     def ensure_task(self) -> None:
         if self._task is None or self._task.done():
@@ -361,8 +422,12 @@ class RobotSession:
             with contextlib.suppress(asyncio.CancelledError):
                 await self._task
             self._task = None
+        self.backend.close()
 
     async def _run(self) -> None:
+        if self.backend.paced_by_robot:
+            await self._run_on_robot()
+            return
         period = self.settings.control_period_s
         next_due = time.monotonic()
         last = next_due
@@ -393,6 +458,26 @@ class RobotSession:
             if next_due < now - 1.0:  # fell far behind (debugger, load): do not catch up
                 next_due = now
             await asyncio.sleep(max(0.0, next_due - now))
+
+    async def _run_on_robot(self) -> None:
+        """One cycle per robot packet, in every run state (the robot lives in real time)."""
+        last = time.monotonic()
+        while True:
+            fresh = await asyncio.to_thread(self.backend.wait_tick, 0.3)
+            if not fresh:
+                # No packet: the link is down or slow. Cycle anyway (at a calmer pace) so
+                # the state, and a stop decided by the driver, still reach the clients.
+                await asyncio.sleep(0.1)
+            try:
+                self._cycle()
+            except Exception as exc:  # the loop must outlive any one cycle
+                _log.exception("control cycle failed")
+                self.stop(f"control cycle failed: {exc}")
+                if self.run_state == "running":
+                    self.run_state = "paused"
+            now = time.monotonic()
+            self.rate_hz = 1.0 / (now - last) if now > last else 0.0
+            last = now
 
     # -- what clients see -------------------------------------------------------------------
     def grid_frame(self) -> GridFrame | None:

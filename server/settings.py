@@ -9,6 +9,10 @@ Safety rules enforced here (a :class:`SettingsError` says what to change):
   ``NFNAV_TOKEN``): a generated token printed on a shared machine's console is not enough;
 - ``speed`` is ``1`` (real time), a positive factor ``k`` or ``max`` (as fast as possible).
 
+Backends: ``sim`` (the default) or ``p3at``, which needs ``robot_url`` (a serial device or
+``socket://host:port``) and may have ``hub_url`` (a sensor hub; its IMU and RSSI feed the
+localiser) with ``hard_iron_ut`` (the magnetometer's hard-iron offset, body FRD, µT).
+
 ``viser`` (off unless asked; ``nfnav serve`` asks) runs the 3D view on loopback at
 ``viser_port`` (8080, or the next free port; 0 for any free port).
 """
@@ -22,7 +26,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Settings", "SettingsError", "is_loopback", "load_settings", "parse_speed"]
+__all__ = [
+    "Settings",
+    "SettingsError",
+    "is_loopback",
+    "load_settings",
+    "parse_speed",
+    "parse_vector",
+]
 
 _LOOPBACK_NAMES = frozenset({"localhost", "testclient", "testserver"})
 
@@ -66,6 +77,9 @@ class Settings:
     port: int = 8000
     map_spec: str = "cluttered"
     backend: str = "sim"
+    robot_url: str | None = None
+    hub_url: str | None = None
+    hard_iron_ut: tuple[float, float, float] = (0.0, 0.0, 0.0)
     token: str = ""
     token_generated: bool = False
     speed_factor: float | None = 1.0
@@ -99,6 +113,24 @@ def _on_off(value: object | None, name: str = "localiser") -> bool:
     raise SettingsError(f"{name} {value!r}: give on or off")
 
 
+def _text(value: object | None) -> str | None:
+    return None if value is None or str(value).strip() == "" else str(value).strip()
+
+
+def parse_vector(value: object | None, name: str) -> tuple[float, float, float]:
+    """``"x,y,z"`` (or a 3-sequence) of finite numbers; unset is zero."""
+    if value is None or value == "":
+        return (0.0, 0.0, 0.0)
+    parts = value if isinstance(value, list | tuple) else str(value).split(",")
+    try:
+        x, y, z = (float(v) for v in parts)
+    except ValueError:
+        raise SettingsError(f"{name} {value!r}: give three numbers x,y,z in µT") from None
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise SettingsError(f"{name} {value!r}: the numbers must be finite")
+    return (x, y, z)
+
+
 def _pick(flags: Mapping[str, object], env: Mapping[str, str], key: str) -> object | None:
     value = flags.get(key)
     if value is not None:
@@ -125,8 +157,20 @@ def load_settings(
     if not 0 <= port <= 65535:
         raise SettingsError(f"port {port}: give a whole number between 0 and 65535")
     backend = str(_pick(flags, env, "backend") or "sim")
-    if backend != "sim":
-        raise SettingsError(f"backend {backend!r}: only 'sim' is available in this build")
+    robot_url = _text(_pick(flags, env, "robot_url"))
+    hub_url = _text(_pick(flags, env, "hub_url"))
+    if backend not in ("sim", "p3at"):
+        raise SettingsError(f"backend {backend!r}: choose sim (the simulator) or p3at")
+    if backend == "p3at" and robot_url is None:
+        raise SettingsError(
+            "backend p3at needs the robot's port: --port /dev/ttyUSB0 (serial) or "
+            "--port socket://127.0.0.1:8101 (nfnav emulate p3at, MobileSim, AMRISim)"
+        )
+    if backend == "sim" and (robot_url is not None or hub_url is not None):
+        raise SettingsError(
+            "a robot or hub port was given but the backend is sim: add --backend p3at"
+        )
+    hard_iron = parse_vector(_pick(flags, env, "hard_iron"), "hard_iron")
     token_raw = _pick(flags, env, "token")
     token = str(token_raw) if token_raw else ""
     generated = False
@@ -157,6 +201,9 @@ def load_settings(
         port=port,
         map_spec=str(_pick(flags, env, "map") or "cluttered"),
         backend=backend,
+        robot_url=robot_url,
+        hub_url=hub_url,
+        hard_iron_ut=hard_iron,
         token=token,
         token_generated=generated,
         speed_factor=speed,

@@ -4,9 +4,15 @@ Layout (every key always present; unknown values are ``null``):
 
 - ``seq`` (cycle counter), ``time_s`` (simulated), ``stamp_unix_s`` (wall clock when the
   cycle finished: the websocket latency is measured from it);
-- ``run_state`` (idle / running / paused / finished), ``mode``, ``controller``;
+- ``backend`` (sim / p3at), ``run_state`` (idle / running / paused / finished), ``mode``,
+  ``controller``, ``stop_reason`` (why the robot is stopped; empty while it may move);
+- ``link``: a robot's link (state, url, stopped, stop_reason, robot_name, subclass,
+  sip_count, last_sip_age_s, reconnects, bad_frames, last_error, battery_v, stalled, hub),
+  null for the simulator;
 - ``pose_true`` / ``pose_est`` / ``pose_odom``: ``{x_m, y_m, heading_rad}`` in the world
-  frame (estimate only with ``--localiser on``; no odometry-only track yet: null);
+  frame. ``pose_true`` is the simulator's true pose; a robot has no ground truth, so there
+  it is the odometry placed at the start (and ``pose_odom`` the same; null in simulation).
+  The estimate exists with ``--localiser on`` (simulator) or a sensor hub (robot);
   ``covariance``: the estimate's 2x2 position covariance (m^2), row-major, or null;
 - ``attitude_true`` / ``attitude_est``: ``{roll_rad, pitch_rad, yaw_rad}``;
 - ``sonar``: ``{ranges_m, origins_xy_m, headings_rad}`` in the world frame;
@@ -58,7 +64,8 @@ def pose_json(pose: Pose2D | None) -> dict[str, float] | None:
 
 def build_state(session: RobotSession) -> dict[str, object]:
     """The published state of ``session`` (layout in the module docstring)."""
-    snap = session.sim.snapshot()
+    backend = session.backend
+    snap = backend.snapshot()
     cyc = session.last_cycle
     cmd = cyc.command if cyc is not None else Command.stop()
     est = cyc.estimate if cyc is not None else session.loop.estimate
@@ -68,15 +75,19 @@ def build_state(session: RobotSession) -> dict[str, object]:
         "seq": session.seq,
         "time_s": snap.time_s,
         "stamp_unix_s": session.stamp_unix_s,
+        "backend": backend.kind,
         "run_state": session.run_state,
         "mode": session.mode,
+        "stop_reason": session.stop_reason,
+        "link": backend.link(),
         "controller": session.controller,
         "speed": "max" if session.speed_factor is None else session.speed_factor,
         "pose_true": pose_json(snap.pose),
         "pose_est": pose_json(est.pose if est is not None else None),
-        "pose_odom": None,  # no odometry-only track is kept yet
+        "pose_odom": pose_json(snap.pose) if backend.paced_by_robot else None,
         "covariance": [list(r) for r in est.position_cov_m2] if est is not None else None,
-        # The simulator's ground is flat: true roll and pitch are zero.
+        # The simulator's ground is flat: true roll and pitch are zero (on a robot: the
+        # odometry's yaw, nothing measured about roll and pitch but the estimate's).
         "attitude_true": {"roll_rad": 0.0, "pitch_rad": 0.0, "yaw_rad": yaw_true},
         "attitude_est": None
         if est is None

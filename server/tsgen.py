@@ -10,6 +10,7 @@ the committed file equals a fresh generation.
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -99,8 +100,13 @@ def default_output() -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    out = Path(args[0]) if args else default_output()
+    parser = argparse.ArgumentParser(
+        prog="python -m server.tsgen",
+        description="Write the TypeScript types of the wire schema (from the OpenAPI document).",
+    )
+    parser.add_argument("output", nargs="?", type=Path, help=f"default {default_output()}")
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    out: Path = args.output or default_output()
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(generate(), encoding="utf-8")
     print(f"wrote {out}")

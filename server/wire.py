@@ -15,7 +15,9 @@ __all__ = [
     "Attitude",
     "CommandOut",
     "DeltaMsg",
+    "HubLinkOut",
     "LeaseState",
+    "LinkOut",
     "LoopTiming",
     "PongMsg",
     "PoseOut",
@@ -67,13 +69,42 @@ class LeaseState(_Wire):
     notice: str
 
 
+class HubLinkOut(_Wire):
+    state: str
+    url: str
+    reason: str
+    bad_lines: int
+
+
+class LinkOut(_Wire):
+    """A robot's link (null for the simulator); ages in s, battery in V."""
+
+    state: Literal["disconnected", "connecting", "connected", "lost", "closed"]
+    url: str
+    stopped: bool
+    stop_reason: str
+    robot_name: str
+    subclass: str
+    sip_count: int
+    last_sip_age_s: float | None
+    reconnects: int
+    bad_frames: int
+    last_error: str
+    battery_v: float | None
+    stalled: bool
+    hub: HubLinkOut | None
+
+
 class StateOut(_Wire):
     type: Literal["state"] = "state"
     seq: int
     time_s: float
     stamp_unix_s: float
+    backend: str
     run_state: Literal["idle", "running", "paused", "finished"]
     mode: str
+    stop_reason: str
+    link: LinkOut | None
     controller: str
     speed: float | Literal["max"]
     pose_true: PoseOut

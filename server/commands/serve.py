@@ -1,8 +1,17 @@
 """``nfnav serve``: the operator console (REST, websocket and the web client).
 
-    nfnav serve [--host 127.0.0.1] [--port 8000] [--map FILE|NAME] [--backend sim]
-                [--token T] [--speed 1|k|max] [--maps-dir DIR] [--seed N] [--noise SPEC]
+    nfnav serve [--host 127.0.0.1] [--port 8000] [--map FILE|NAME] [--token T]
+                [--speed 1|k|max] [--maps-dir DIR] [--seed N] [--noise SPEC]
                 [--viser-port P | --no-3d]
+    nfnav serve --backend p3at --port URL [--hub URL] [--hard-iron X,Y,Z]
+                [--http-port 8000] [--map FILE|NAME] ...
+
+``--port`` is the console's TCP port when it is a number and the robot's port when it is a
+device path or a pyserial URL (``/dev/ttyUSB0``, ``socket://127.0.0.1:8101``), as in
+``nfnav run --backend p3at --port URL``; ``--http-port`` names the console's port
+explicitly. With ``--hub URL`` the sensor hub's IMU and RSSI feed the fusion localiser and
+the navigator drives on its estimate; ``--hard-iron`` is the magnetometer's hard-iron
+offset (µT, body FRD) to remove.
 
 Every flag has an ``NFNAV_*`` environment twin (``NFNAV_PORT``, ``NFNAV_TOKEN``, ...); a
 flag wins. Without a token one is generated and printed; a non-loopback ``--host`` needs
@@ -23,9 +32,18 @@ __all__ = ["register"]
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = subparsers.add_parser("serve", help="run the operator console (web UI, REST, websocket)")
     p.add_argument("--host", help="address to bind (default 127.0.0.1)")
-    p.add_argument("--port", type=int, help="TCP port (default 8000; 0 picks a free one)")
+    p.add_argument(
+        "--port",
+        help="console TCP port (default 8000; 0 picks a free one), or with --backend p3at "
+        "the robot's port: a device or socket://host:port",
+    )
+    p.add_argument("--http-port", dest="http_port", type=int, help="console TCP port")
+    p.add_argument("--hub", help="with --backend p3at: the sensor hub's device or URL")
+    p.add_argument(
+        "--hard-iron", dest="hard_iron", help="hub magnetometer hard-iron offset x,y,z (µT)"
+    )
     p.add_argument("--map", help="map file or built-in name (default cluttered)")
-    p.add_argument("--backend", help="robot backend: sim")
+    p.add_argument("--backend", help="robot backend: sim (default) or p3at")
     p.add_argument("--token", help="control token (default: generated and printed)")
     p.add_argument("--speed", help="simulator pace: 1 (real time), a factor k, or max")
     p.add_argument("--maps-dir", dest="maps_dir", help="writable folder for saved maps")
@@ -46,14 +64,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from core.drivers.errors import DriverError
     from server.app import create_app
     from server.settings import SettingsError, load_settings
 
-    flags = {
+    flags: dict[str, object] = {
         k: getattr(args, k)
         for k in (
             "host",
-            "port",
             "map",
             "backend",
             "token",
@@ -68,6 +86,13 @@ def _serve(args: argparse.Namespace) -> int:
         )
     }
     flags["viser"] = "off" if args.no_3d else None
+    flags["hub_url"] = args.hub
+    flags["hard_iron"] = args.hard_iron
+    port = args.port
+    if port is not None and not port.strip().lstrip("-").isdigit():
+        flags["robot_url"] = port  # a device or URL: the robot's port
+        port = None
+    flags["port"] = args.http_port if args.http_port is not None else port
     try:
         # The console shows the 3D view unless told not to (tests and benches opt in).
         settings = load_settings(flags, {"NFNAV_VISER": "on", **os.environ})
@@ -75,6 +100,13 @@ def _serve(args: argparse.Namespace) -> int:
     except (SettingsError, ValueError) as exc:
         print(f"nfnav: error: {exc}", file=sys.stderr)
         return 2
+    except (DriverError, OSError) as exc:
+        print(
+            f"nfnav: error: cannot connect to the robot at {settings.robot_url}: {exc}; "
+            "check the cable or address (nfnav emulate p3at --tcp 8101 serves an emulated one)",
+            file=sys.stderr,
+        )
+        return 1
     # Bind first, so that --port 0 prints the port the system picked.
     family = socket.AF_INET6 if ":" in settings.host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
@@ -83,6 +115,7 @@ def _serve(args: argparse.Namespace) -> int:
         sock.bind((settings.host, settings.port))
     except OSError as exc:
         sock.close()
+        app.state.session.backend.close()  # release the robot's port (and stop it)
         print(
             f"nfnav: error: cannot listen on {settings.host}:{settings.port}: {exc}; "
             "choose another --port (0 picks a free one)",
@@ -94,7 +127,18 @@ def _serve(args: argparse.Namespace) -> int:
     url = f"http://{host}:{port}/"
     print(f"nfnav console: {url}?token={settings.token}", flush=True)
     print(f"control token: {settings.token}" + (" (generated)" if settings.token_generated else ""))
-    print(f"map {app.state.session.map.name}, speed {settings.speed_label}", flush=True)
+    session = app.state.session
+    if settings.backend == "p3at":
+        link = session.backend.link() or {}
+        print(
+            f"robot {link.get('robot_name') or '?'} ({link.get('subclass')}) on "
+            f"{settings.robot_url}"
+            + (f", hub on {settings.hub_url}" if settings.hub_url else "")
+            + f"; map {session.map.name}; stopped until you start",
+            flush=True,
+        )
+    else:
+        print(f"map {session.map.name}, speed {settings.speed_label}", flush=True)
     if settings.viser:
         print("3D view: served beside the console (its address: GET /api/session)", flush=True)
     config = uvicorn.Config(app, log_level="warning", ws="websockets-sansio")

@@ -7,8 +7,24 @@ import importlib
 import pytest
 
 PUBLIC = {
-    "server.app": ["build_openapi", "create_app", "default_web_dir", "resolve_map_spec"],
-    "server.settings": ["Settings", "SettingsError", "is_loopback", "load_settings", "parse_speed"],
+    "server.app": [
+        "build_openapi",
+        "connect_hardware",
+        "create_app",
+        "default_web_dir",
+        "resolve_map_spec",
+    ],
+    "server.backends": ["Backend", "CycleLoop"],
+    "server.backends.sim": ["SimBackend"],
+    "server.backends.p3at": ["P3ATBackend"],
+    "server.settings": [
+        "Settings",
+        "SettingsError",
+        "is_loopback",
+        "load_settings",
+        "parse_speed",
+        "parse_vector",
+    ],
     "server.session": ["BEHAVIOUR_LOCKS", "RobotSession"],
     "server.ws": ["PROTOCOL", "router"],
     "server.grid_codec": ["GridFrame", "decode_frame", "encode_delta", "encode_full", "quantise"],

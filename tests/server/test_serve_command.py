@@ -34,3 +34,16 @@ def test_remote_websocket_viewer_needs_the_token(tmp_path: Path) -> None:
         assert info.value.code == 1008
         with remote.websocket_connect(f"/ws?token={TOKEN}", subprotocols=["nfnav.v1"]) as ws:
             assert ws.receive_json()["type"] == "snapshot"
+
+
+def test_serve_port_is_the_robot_when_it_is_a_url(capsys: pytest.CaptureFixture[str]) -> None:
+    # A URL for --port means the robot's port: without --backend p3at that is a mistake.
+    assert main(["serve", "--port", "socket://127.0.0.1:8101"]) == 2
+    assert "add --backend p3at" in capsys.readouterr().err
+    # With the backend but nobody answering: exit 1, naming the address and the emulator.
+    code = main(["serve", "--backend", "p3at", "--port", "socket://127.0.0.1:9", "--no-3d"])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "127.0.0.1:9" in err and "nfnav emulate p3at" in err
+    assert main(["serve", "--backend", "p3at", "--http-port", "0"]) == 2
+    assert "needs the robot's port" in capsys.readouterr().err

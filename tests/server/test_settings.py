@@ -40,8 +40,20 @@ def test_bad_speed_says_what_to_give(text: str) -> None:
 def test_bad_port_and_backend() -> None:
     with pytest.raises(SettingsError, match="port"):
         load_settings({"port": 70000}, {})
-    with pytest.raises(SettingsError, match="only 'sim'"):
+    with pytest.raises(SettingsError, match="choose sim"):
+        load_settings({"backend": "ros"}, {})
+    with pytest.raises(SettingsError, match="needs the robot's port"):
         load_settings({"backend": "p3at"}, {})
+    with pytest.raises(SettingsError, match="add --backend p3at"):
+        load_settings({"robot_url": "socket://127.0.0.1:8101"}, {})
+    with pytest.raises(SettingsError, match="three numbers"):
+        load_settings({"backend": "p3at", "robot_url": "loop://", "hard_iron": "1,2"}, {})
+    s = load_settings(
+        {"backend": "p3at", "robot_url": "/dev/ttyUSB0", "hub_url": "/dev/ttyACM0"},
+        {"NFNAV_HARD_IRON": "0.1,-1.5,1.1"},
+    )
+    assert (s.robot_url, s.hub_url) == ("/dev/ttyUSB0", "/dev/ttyACM0")
+    assert s.hard_iron_ut == (0.1, -1.5, 1.1)
 
 
 def test_loopback_detection() -> None:

@@ -48,7 +48,7 @@ def test_scene_follows_the_session_and_stops_with_the_server(tmp_path: Path) -> 
         assert "/obstacles/boundary" in view.node_names()
 
         (x0, y0, z0), _ = view.robot_pose()
-        p = session.sim.pose
+        p = session.backend.pose
         assert math.hypot(x0 - p.x_m, y0 - p.y_m) < 1e-3 and z0 > 0.0
 
         # Drive: the robot node follows the robot (position and yaw).
@@ -57,7 +57,7 @@ def test_scene_follows_the_session_and_stops_with_the_server(tmp_path: Path) -> 
         client.post("/api/run/pause", headers=AUTH)
         time.sleep(0.3)  # the view catches up with the paused robot
         (x1, y1, _), (w, _qx, _qy, qz) = view.robot_pose()
-        p = session.sim.pose
+        p = session.backend.pose
         assert math.hypot(x1 - p.x_m, y1 - p.y_m) < 1e-3
         assert abs(math.remainder(2.0 * math.atan2(qz, w) - p.heading_rad, math.tau)) < 1e-3
 

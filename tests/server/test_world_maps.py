@@ -16,17 +16,17 @@ BOX = [[3.0, 3.0], [3.6, 3.0], [3.6, 3.6], [3.0, 3.6]]
 def test_add_move_delete_obstacle_reaches_the_simulator(client: TestClient) -> None:
     app = client.app
     session = app.state.session  # type: ignore[attr-defined]
-    n0 = len(session.sim.world_map.obstacles)
+    n0 = len(session.backend.sim.world_map.obstacles)
     r = client.post("/api/world/obstacles", json={"kind": "polygon", "points": BOX}, headers=AUTH)
     assert r.status_code == 201
     oid = r.json()["id"]
-    assert len(session.sim.world_map.obstacles) == n0 + 1
+    assert len(session.backend.sim.world_map.obstacles) == n0 + 1
     r = client.post(f"/api/world/obstacles/{oid}/move", json={"dx_m": 1.0, "dy_m": 0}, headers=AUTH)
     assert r.json()["points"][0] == [4.0, 3.0]
-    moved = next(o for o in session.sim.world_map.obstacles if o.id == oid)
+    moved = next(o for o in session.backend.sim.world_map.obstacles if o.id == oid)
     assert moved.points[0] == (4.0, 3.0)
     assert client.delete(f"/api/world/obstacles/{oid}", headers=AUTH).status_code == 200
-    assert len(session.sim.world_map.obstacles) == n0
+    assert len(session.backend.sim.world_map.obstacles) == n0
     r = client.delete(f"/api/world/obstacles/{oid}", headers=AUTH)
     assert r.status_code == 404 and "GET /api/world" in r.json()["detail"]
 

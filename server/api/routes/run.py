@@ -18,7 +18,7 @@ def run_out(session: RobotSession) -> RunOut:
     return RunOut(
         run_state=session.run_state,  # type: ignore[arg-type]
         mode=session.mode,
-        time_s=session.sim.time_s,
+        time_s=session.backend.time_s,
         speed="max" if k is None else f"{k:g}",
     )
 

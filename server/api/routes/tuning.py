@@ -79,7 +79,7 @@ async def put_membership(body: MembershipIn, session: SessionDep, _c: Controller
 def _noise_out(session: RobotSession) -> LocaliserNoiseOut:
     return LocaliserNoiseOut(
         version=session.params_version,
-        localiser_running=session.loop.localisation is not None,
+        localiser_running=session.backend.has_localiser,
         noises=noise_values(session.tuning.localiser_params),
     )
 

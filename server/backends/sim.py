@@ -1,0 +1,142 @@
+"""The simulator backend: a pymunk world, moved by the session's own clock."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from core.loc.localiser import LocaliserParams
+from core.loop import ControlLoop, make_onboard_localisation
+from core.maps.model import Map
+from core.nav.base import Navigator
+from core.robots import RobotSpec
+from core.sim import SimConfig, SimSnapshot, Simulator, parse_noise
+from core.types import Command, Pose2D
+from server.errors import InvalidInputError
+
+__all__ = ["SimBackend"]
+
+
+class SimBackend:
+    """See :mod:`server.backends`. ``localiser``: run the simulated sensors and the fusion
+    localiser (the navigator then drives on the estimate)."""
+
+    kind = "sim"
+    paced_by_robot = False
+
+    def __init__(
+        self,
+        world_map: Map,
+        robot: RobotSpec,
+        start: Pose2D,
+        navigator: Navigator,
+        goal_xy_m: tuple[float, float] | None,
+        localiser_params: LocaliserParams | None,
+        *,
+        noise: str,
+        seed: int,
+        control_period_s: float,
+        localiser: bool,
+    ) -> None:
+        self.map = world_map
+        self.robot = robot
+        self.noise_spec = noise
+        self.seed = seed
+        self.control_period_s = control_period_s
+        self.has_localiser = localiser
+        self.sim = self._make_sim(start)
+        self.loop = self._make_loop(navigator, goal_xy_m, localiser_params)
+
+    def _make_sim(self, pose: Pose2D) -> Simulator:
+        cfg = SimConfig(noise=parse_noise(self.noise_spec), seed=self.seed)
+        return Simulator(self.map, self.robot, pose, cfg)
+
+    @property
+    def time_s(self) -> float:
+        return self.sim.time_s
+
+    @property
+    def pose(self) -> Pose2D:
+        return self.sim.pose
+
+    def snapshot(self) -> SimSnapshot:
+        return self.sim.snapshot()
+
+    def rewire(
+        self,
+        navigator: Navigator,
+        goal_xy_m: tuple[float, float] | None,
+        localiser_params: LocaliserParams | None,
+    ) -> None:
+        self.loop = self._make_loop(navigator, goal_xy_m, localiser_params)
+
+    def _make_loop(
+        self,
+        navigator: Navigator,
+        goal_xy_m: tuple[float, float] | None,
+        localiser_params: LocaliserParams | None,
+    ) -> ControlLoop:
+        localisation = None
+        if self.has_localiser:
+            rng = np.random.default_rng(self.seed)
+            localisation = make_onboard_localisation(
+                self.map, self.robot, self.sim.pose, rng, localiser_params=localiser_params
+            )
+        return ControlLoop(
+            self.sim, navigator, goal_xy_m, self.control_period_s, localisation=localisation
+        )
+
+    def reset(self, start: Pose2D) -> None:
+        self.sim.reset(start)
+
+    def place(self, pose: Pose2D) -> None:
+        self.sim.reset(pose)
+
+    def set_map(self, world_map: Map) -> None:
+        self.map = world_map
+        self.sim.set_map(world_map)
+
+    def load_map(self, world_map: Map, start: Pose2D) -> None:
+        self.map = world_map
+        self.sim = self._make_sim(start)
+
+    def set_noise(self, spec: str) -> None:
+        try:
+            parse_noise(spec)
+        except ValueError as exc:
+            raise InvalidInputError(str(exc)) from None
+        self.noise_spec = spec
+        # The simulator's config is frozen: rebuild it where the robot stands.
+        self.sim = self._make_sim(self.sim.pose)
+
+    def halt(self, reason: str) -> None:
+        self.sim.step(Command.stop(), 0.0)
+
+    def e_stop(self, reason: str) -> None:
+        self.halt(reason)
+
+    def release(self) -> None:
+        return None
+
+    def come_to_rest(self, record: Callable[[], None], max_s: float = 3.0) -> None:
+        """Keep sending stop until the robot stands still (bounded), so a finished run
+        shows the robot at rest and not frozen mid-deceleration."""
+        period = self.loop.control_period_s
+        for _ in range(int(max_s / period)):
+            if abs(self.sim.speed_mps) < 1e-3 and abs(self.sim.turn_rate_radps) < 1e-3:
+                return
+            self.loop.act(Command.stop())
+            record()
+
+    def link(self) -> dict[str, object] | None:
+        return None
+
+    def link_stop_reason(self) -> str | None:
+        return None
+
+    def wait_tick(self, timeout_s: float) -> bool:
+        return True
+
+    def close(self) -> None:
+        return None
