@@ -2,65 +2,14 @@
 // Starts `nfnav serve` on a free port; fails on any console error of either page.
 import { spawn } from "node:child_process";
 import { mkdtempSync, existsSync, rmSync } from "node:fs";
-import { createServer } from "node:net";
 import { tmpdir } from "node:os";
-import { join, resolve } from "node:path";
+import { join } from "node:path";
 import { chromium } from "playwright-core";
+import {
+  CHROMIUM, FLAGS, ROOT, TOKEN, check, failures, freePort, sleep, step, waitFor, watchErrors,
+} from "./lib.mjs";
 
-const ROOT = resolve(import.meta.dirname, "..", "..");
-const CHROMIUM = process.env.NFNAV_CHROMIUM ?? "/usr/bin/chromium";
-const TOKEN = "e2e-token";
 const SCREENSHOT = process.env.NFNAV_SCREENSHOT ?? "/tmp/nfnav-console.png";
-const FLAGS = [
-  "--headless",
-  "--no-sandbox",
-  "--disable-gpu",
-  "--disable-quic",
-  "--no-first-run",
-  "--disable-background-networking",
-  "--disable-component-update",
-  "--disable-sync",
-];
-
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-
-function freePort() {
-  return new Promise((ok) => {
-    const s = createServer();
-    s.listen(0, "127.0.0.1", () => {
-      const { port } = s.address();
-      s.close(() => ok(port));
-    });
-  });
-}
-
-async function waitFor(what, pred, timeoutMs = 15000) {
-  const end = Date.now() + timeoutMs;
-  let last;
-  while (Date.now() < end) {
-    last = await pred();
-    if (last) return last;
-    await sleep(100);
-  }
-  throw new Error(`timed out waiting for ${what}`);
-}
-
-let failures = 0;
-async function step(name, fn) {
-  const t0 = Date.now();
-  try {
-    await fn();
-    console.log(`ok   ${name} (${Date.now() - t0} ms)`);
-  } catch (err) {
-    failures++;
-    console.log(`FAIL ${name}: ${err.message}`);
-    throw err;
-  }
-}
-
-function check(cond, message) {
-  if (!cond) throw new Error(message);
-}
 
 async function main() {
   if (!existsSync(CHROMIUM)) {
@@ -104,12 +53,7 @@ async function main() {
       args: FLAGS,
       viewport: { width: 1400, height: 860 },
     });
-    const watch = (page, who) => {
-      page.on("console", (m) => {
-        if (m.type() === "error") errors.push(`${who}: ${m.text()}`);
-      });
-      page.on("pageerror", (e) => errors.push(`${who}: ${e.message}`));
-    };
+    const watch = (page, who) => watchErrors(page, who, errors);
     const op = await context.newPage();
     watch(op, "operator");
     const canvas = op.locator("#map-canvas");
@@ -254,15 +198,15 @@ async function main() {
     check(errors.length === 0, `console errors:\n${errors.join("\n")}`);
     console.log("e2e: all steps passed");
   } catch (err) {
-    if (failures === 0) console.log(`FAIL ${err.message}`);
-    failures++;
+    if (failures.count === 0) console.log(`FAIL ${err.message}`);
+    failures.count++;
   } finally {
     await context?.close();
     server.kill("SIGTERM");
     rmSync(maps, { recursive: true, force: true });
     rmSync(profile, { recursive: true, force: true });
   }
-  process.exit(failures === 0 ? 0 : 1);
+  process.exit(failures.count === 0 ? 0 : 1);
 }
 
 main();

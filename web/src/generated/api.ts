@@ -52,6 +52,13 @@ export interface HTTPValidationError {
   detail?: ValidationError[];
 }
 
+export interface HubLinkOut {
+  state: string;
+  url: string;
+  reason: string;
+  bad_lines: number;
+}
+
 export interface LeaseIn {
   type?: "lease";
   name?: string;
@@ -71,6 +78,23 @@ export interface LeaseState {
   holder_name: string;
   version: number;
   notice: string;
+}
+
+export interface LinkOut {
+  state: "disconnected" | "connecting" | "connected" | "lost" | "closed";
+  url: string;
+  stopped: boolean;
+  stop_reason: string;
+  robot_name: string;
+  subclass: string;
+  sip_count: number;
+  last_sip_age_s: number | null;
+  reconnects: number;
+  bad_frames: number;
+  last_error: string;
+  battery_v: number | null;
+  stalled: boolean;
+  hub: HubLinkOut | null;
 }
 
 export interface LocaliserNoiseIn {
@@ -240,8 +264,11 @@ export interface StateOut {
   seq: number;
   time_s: number;
   stamp_unix_s: number;
+  backend: string;
   run_state: "idle" | "running" | "paused" | "finished";
   mode: string;
+  stop_reason: string;
+  link: LinkOut | null;
   controller: string;
   speed: number | "max";
   pose_true: PoseOut;

@@ -10,9 +10,11 @@ export const runPanel: Panel = (ctx) => {
     ["step", "Step"],
     ["reset", "Reset"],
   ];
+  const buttons = new Map<string, HTMLButtonElement>();
   for (const [path, label] of actions) {
     const b = el("button", { id: `run-${path}` }, label);
     b.onclick = () => ctx.api.send("POST", `/api/run/${path}`);
+    buttons.set(path, b);
     bar.append(b);
   }
   const speed = el("select", { id: "run-speed", title: "simulator pace" });
@@ -33,7 +35,13 @@ export const runPanel: Panel = (ctx) => {
   const unsub = ctx.store.subscribe((s) => {
     const st = s.state;
     if (!st) return;
-    line.textContent = `${st.run_state} · t = ${st.time_s.toFixed(1)} s · ${st.goal_reached ? "goal reached" : "en route"} · collisions ${st.collisions}`;
+    // A robot moves in real time: single steps and the pace are simulator settings.
+    const robot = st.backend !== "sim";
+    const step = buttons.get("step");
+    if (step) step.disabled = robot;
+    speed.disabled = robot;
+    const contact = robot ? (st.link?.stalled ? "stalled" : "no stall") : `collisions ${st.collisions}`;
+    line.textContent = `${st.run_state} · t = ${st.time_s.toFixed(1)} s · ${st.goal_reached ? "goal reached" : "en route"} · ${contact}`;
     const sp = String(st.speed);
     if (document.activeElement !== speed && speed.value !== sp) speed.value = sp;
     if (document.activeElement !== controller && controller.value !== st.controller) controller.value = st.controller;

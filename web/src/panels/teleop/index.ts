@@ -66,15 +66,23 @@ export const teleopPanel: Panel = (ctx) => {
     sendNow();
     if (timer === undefined) timer = window.setInterval(sendNow, PERIOD_MS);
   };
+  const teleopMode = (): boolean => ctx.store.value.state?.mode === "teleop";
   const release = (k: string): void => {
     if (!held.delete(k)) return;
     if (held.size === 0) {
       window.clearInterval(timer);
       timer = undefined;
-      ctx.api.send("POST", "/api/teleop", { speed_mps: 0, turn_rate_radps: 0 });
-    } else {
+      if (teleopMode()) ctx.api.send("POST", "/api/teleop", { speed_mps: 0, turn_rate_radps: 0 });
+    } else if (teleopMode()) {
       sendNow();
     }
+  };
+  // The session left teleop (stop, e-stop, a lost link): held keys no longer drive. The
+  // server already stopped the robot; choosing teleop again needs the keys pressed anew.
+  const abandon = (): void => {
+    held.clear();
+    window.clearInterval(timer);
+    timer = undefined;
   };
   const typing = (ev: KeyboardEvent): boolean => ev.target instanceof HTMLInputElement || ev.target instanceof HTMLSelectElement;
   const down = (ev: KeyboardEvent): void => {
@@ -105,6 +113,7 @@ export const teleopPanel: Panel = (ctx) => {
     const st = s.state;
     if (!st) return;
     for (const b of modes.querySelectorAll("button")) b.classList.toggle("active", b.dataset["mode"] === st.mode);
+    if (st.mode !== "teleop" && held.size > 0) abandon();
     readout.textContent = `mode ${st.mode} · cmd v ${st.command.speed_mps.toFixed(2)} m/s, ω ${st.command.turn_rate_radps.toFixed(2)} rad/s · v ${st.speed_mps.toFixed(2)} m/s`;
   });
   return () => {
