@@ -89,6 +89,10 @@ def test_stop_is_the_default_and_a_run_reaches_the_goal(
         st = poll(client, lambda s: s["time_s"] > t0 + 0.5, 2.0)
         assert any(r is not None and r < 5.0 for r in st["sonar"]["ranges_m"])
         assert true_x(emulator) == pytest.approx(0.0, abs=1e-6)  # nothing moved
+        with emulator.lock:
+            heard = [c.number for _, c in emulator.device.received]
+        motion = {Arcos.VEL, Arcos.RVEL, Arcos.VEL2, Arcos.ROTATE, Arcos.MOVE}
+        assert heard and not motion & set(heard)  # in stop no motion command goes out
         session = client.get("/api/session").json()
         assert session["backend"] == "p3at"
 
