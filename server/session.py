@@ -407,6 +407,17 @@ class RobotSession:
         self.touch()
         return cyc
 
+    def _guarded_cycle(self) -> None:
+        """A cycle in the run-loop task, which must outlive any one cycle: a component that
+        fails stops the robot, pauses the run and says why."""
+        try:
+            self._cycle()
+        except Exception as exc:
+            _log.exception("control cycle failed")
+            self.stop(f"control cycle failed: {type(exc).__name__}: {exc}")
+            if self.run_state == "running":
+                self.run_state = "paused"
+
     def _record(self) -> None:
         p = self.backend.pose
         self.trajectory.append((self.backend.time_s, p.x_m, p.y_m, p.heading_rad))
@@ -444,12 +455,12 @@ class RobotSession:
                 batch_end = batch_start + _MAX_BATCH_WALL_S
                 cycles = 0
                 while self.run_state == "running" and time.monotonic() < batch_end:
-                    self._cycle()
+                    self._guarded_cycle()
                     cycles += 1
                 self.rate_hz = cycles / max(1e-6, time.monotonic() - batch_start)
                 await asyncio.sleep(0.001)
                 continue
-            self._cycle()
+            self._guarded_cycle()
             now = time.monotonic()
             dt = now - last
             last = now
@@ -468,13 +479,7 @@ class RobotSession:
                 # No packet: the link is down or slow. Cycle anyway (at a calmer pace) so
                 # the state, and a stop decided by the driver, still reach the clients.
                 await asyncio.sleep(0.1)
-            try:
-                self._cycle()
-            except Exception as exc:  # the loop must outlive any one cycle
-                _log.exception("control cycle failed")
-                self.stop(f"control cycle failed: {exc}")
-                if self.run_state == "running":
-                    self.run_state = "paused"
+            self._guarded_cycle()
             now = time.monotonic()
             self.rate_hz = 1.0 / (now - last) if now > last else 0.0
             last = now

@@ -106,3 +106,31 @@ def test_a_finished_run_leaves_the_robot_at_rest(client: TestClient) -> None:
     client.post("/api/run/start", headers=AUTH)
     st = wait_for(client, lambda s: s["run_state"] == "finished", timeout_s=60.0)
     assert abs(st["speed_mps"]) < 1e-3
+
+
+def test_a_failing_navigator_stops_the_robot_and_the_loop_lives(client: TestClient) -> None:
+    """Fault injection: the real BBFH, made to fail after a few steps with an error it
+    does not guard against. The session stops, says why, and keeps serving."""
+    from core.nav.bbfh import BBFHNavigator
+    from core.types import Command, Observation
+
+    class FailingBBFH(BBFHNavigator):
+        steps = 0
+
+        def step(self, observation: Observation) -> Command:
+            self.steps += 1
+            if self.steps > 5:
+                raise RuntimeError("sensor driver crashed")
+            return super().step(observation)
+
+    session = client.app.state.session  # type: ignore[attr-defined]
+    session.install_navigator(FailingBBFH(session.robot))
+    assert client.post("/api/run/start", headers=AUTH).status_code == 200
+    st = wait_for(client, lambda s: s["run_state"] == "paused", 5.0)
+    assert st["mode"] == "stop" and "sensor driver crashed" in st["stop_reason"]
+    time.sleep(0.3)
+    assert client.get("/api/state").json()["pose_true"] == st["pose_true"]  # nothing moves
+    # The loop task survived: the session still answers and still runs when asked.
+    session.install_navigator(BBFHNavigator(session.robot))
+    assert client.post("/api/run/start", headers=AUTH).status_code == 200
+    wait_for(client, lambda s: s["run_state"] == "running" and s["time_s"] > st["time_s"], 5.0)
