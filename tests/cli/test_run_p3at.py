@@ -1,49 +1,40 @@
-"""``nfnav run --backend p3at`` drives the emulated P3-AT over the real protocol (TCP)."""
+"""``nfnav run --backend p3at`` drives the emulated P3-AT over the real protocol (TCP, pty)."""
 
 from __future__ import annotations
 
 import json
 import math
 
+import pytest
+
+from core.bench.runner import default_maps_dir
 from core.drivers.emulator import DeviceServer, EmulatorConfig, P3ATDevice
+from core.maps import load_map
 from core.maps.model import Bounds, Map, rectangle
 from core.types import Pose2D
 from server.cli import main
 
 
-def test_run_on_the_emulated_robot_reaches_the_goal(capsys, tmp_path):
-    world = Map(
-        "hall",
-        Bounds(-3.0, -3.0, 6.0, 3.0),
-        (rectangle(2.0, 1.2, 2.6, 2.5),),
-    )
-    start = Pose2D(0.0, 0.0, 0.0)
-    with DeviceServer(P3ATDevice(world, start, EmulatorConfig()), port=0) as srv:
+@pytest.mark.parametrize("pty", [False, True], ids=["tcp", "pty"])
+def test_run_on_the_emulated_robot_reaches_the_goal_of_a_built_in_map(capsys, pty):
+    """The built-in autolab16 scenario (about a minute of real time): the emulator serves
+    the same world, the navigator sees it only through the P3-AT's sonar and odometry."""
+    world = load_map(default_maps_dir() / "autolab16.json")
+    ((start_name, goal_name),) = [(s.name, g.name) for s, g in world.scenario_pairs()][:1]
+    start, goal = world.start(start_name), world.goal(goal_name)
+    pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
+    with DeviceServer(P3ATDevice(world, pose, EmulatorConfig()), port=0, pty=pty) as srv:
         code = main(
-            [
-                "run",
-                "--backend",
-                "p3at",
-                "--port",
-                srv.url,
-                "--map",
-                "cluttered",
-                "--start",
-                "0,0,0",
-                "--goal",
-                "2.5,0",
-                "--max-time",
-                "40",
-                "--json",
-            ]
-        )
+            ["run", "--backend", "p3at", "--port", srv.url, "--map", "autolab16",
+             "--max-time", "150", "--json"]
+        )  # fmt: skip
         with srv.lock:
             true = srv.device.true_pose
             collisions = srv.device.simulator.collisions
     out = json.loads(capsys.readouterr().out)
     assert code == 0 and out["success"] is True and out["backend"] == "p3at"
-    assert out["stop_reason"] == "goal reached" and out["steps"] > 10
-    assert math.hypot(true.x_m - 2.5, true.y_m) < 0.6
+    assert out["stop_reason"] == "goal reached" and out["steps"] > 100
+    assert math.hypot(true.x_m - goal.x_m, true.y_m - goal.y_m) < 0.8
     assert collisions == 0
 
 
