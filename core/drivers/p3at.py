@@ -21,8 +21,10 @@ handshake retries at other rates (``P3ATConfig.switch_baud`` / ``baud_fallbacks`
 
 Simulator quirks (section 9) that this client tolerates by design: the SIP type is always
 0x32 (motion is read from the wheel speeds, not the type), every SIP carries all sixteen
-sonar readings, SIPs flow before ENABLE, the temperature field reads -127, and no end of
-stream follows CLOSE (close never waits for one). The simulator's watchdog never stops
+sonar readings, SIPs flow before ENABLE, the temperature field reads -127, the listening
+port refuses connections until a cycle after the previous client's CLOSE (a TCP open is
+retried for ``open_retry_s``), and an end of stream may or may not follow CLOSE (close
+never waits for one). The simulator's watchdog never stops
 the robot, so the client never relies on a watchdog: every stop it decides is an explicit
 STOP or E_STOP.
 """
@@ -49,7 +51,7 @@ from .arcos import (
     encode_command,
     load_arcos_params,
 )
-from .errors import HandshakeError, LinkError, NotConnectedError
+from .errors import HandshakeError, LinkError, NotConnectedError, TransportError
 from .link import DeviceLink
 from .p3at_connect import Inbox, clamp, motion_frames, switch_baud, sync_handshake
 from .p3at_state import SipBook
@@ -131,7 +133,7 @@ class P3ATClient:
             logger=self._log,
         )
         try:
-            link.open()
+            self._open(link)
             with self._lock:
                 self._link = link
             assert self._handshake is not None
@@ -143,6 +145,19 @@ class P3ATClient:
                 self._state = LinkState.LOST
                 self._last_error = str(exc)
             raise
+
+    def _open(self, link: DeviceLink) -> None:
+        """Open the port; on TCP retry for ``open_retry_s`` (a simulator that has just
+        seen a CLOSE listens again a cycle later)."""
+        deadline = time.monotonic() + (0.0 if self.config.is_serial else self.config.open_retry_s)
+        while True:
+            try:
+                link.open()
+                return
+            except TransportError:
+                if time.monotonic() >= deadline:
+                    raise
+            time.sleep(0.05)
 
     def _start_session(self, link: DeviceLink, identity: SyncReply) -> None:
         cfg = self.config

@@ -39,7 +39,9 @@ class P3ATConfig:
     CONFIG (when the CONFIGpac says it can switch) and fall back to ``baud`` if no SIP comes
     at the new rate within 0.9 s. ``baud_fallbacks``: rates to retry the handshake at on a
     serial port when nothing answers at ``baud`` (a previous session may have left the
-    robot at a faster rate). ``use_vel2``: drive with VEL2 (wheel speeds) instead of
+    robot at a faster rate). ``open_retry_s``: on a TCP URL, keep retrying a refused or
+    failed open for this long (MobileSim-family simulators listen again only a cycle after
+    the previous client's CLOSE). ``use_vel2``: drive with VEL2 (wheel speeds) instead of
     VEL + RVEL. Speeds beyond the ``max_*`` limits are clamped before encoding.
     """
 
@@ -51,6 +53,7 @@ class P3ATConfig:
     sync_attempts: int = 8
     config_timeout_s: float = 1.0
     first_sip_timeout_s: float = 1.0
+    open_retry_s: float = 1.0
     sip_timeout_s: float = 0.5
     pulse_period_s: float = 0.25
     supervise_period_s: float = 0.01

@@ -356,3 +356,33 @@ def test_half_received_frame_is_abandoned_after_100_ms_of_quiet(
         time.sleep(0.2)
         sock.sendall(encode_command(Arcos.PULSE))
         assert sock.recv(16) == bytes.fromhex("FAFB03000000")
+
+
+def test_tcp_connect_waits_for_a_listener_that_comes_back_late() -> None:
+    """A simulator listens again only a cycle after the previous client's CLOSE: a TCP open
+    refused meanwhile is retried (``open_retry_s``), not reported at once."""
+    import threading
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    servers: list[DeviceServer[P3ATDevice]] = []
+    later = threading.Timer(0.3, lambda: servers.append(DeviceServer(device(), port=port).start()))
+    t0 = time.monotonic()
+    later.start()
+    try:
+        client = P3ATClient(P3ATConfig(url=f"socket://127.0.0.1:{port}", open_retry_s=2.0))
+        client.connect()
+        try:
+            assert client.status.state is LinkState.CONNECTED
+            assert time.monotonic() - t0 > 0.25  # it really waited for the listener
+        finally:
+            client.close()
+        t0 = time.monotonic()
+        with pytest.raises(TransportError, match="cannot open"):
+            P3ATClient(P3ATConfig(url="socket://127.0.0.1:9", open_retry_s=0.2)).connect()
+        assert 0.2 <= time.monotonic() - t0 < 1.0
+    finally:
+        later.join()
+        for srv in servers:
+            srv.close()
