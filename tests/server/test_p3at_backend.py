@@ -243,3 +243,23 @@ def test_hub_feeds_the_localiser_and_the_navigator_drives_on_it(tmp_path: Path) 
         assert math.hypot(est["x_m"] - true.x_m, est["y_m"] - true.y_m) < 0.3
         heading_error = math.remainder(est["heading_rad"] - true.heading_rad, math.tau)
         assert abs(heading_error) < 0.1
+
+
+def test_a_silent_robot_stops_the_run_and_the_console_says_so(
+    tmp_path: Path, emulator: DeviceServer[P3ATDevice]
+) -> None:
+    with console(tmp_path, emulator.url) as client:
+        poll(client, lambda s: s["link"]["state"] == "connected", 3.0)
+        assert client.post("/api/run/start", headers=AUTH).status_code == 200
+        poll(client, lambda s: s["speed_mps"] > 0.1, 5.0)
+        with emulator.lock:
+            emulator.device.faults.silent = True  # SIPs stop; commands are still obeyed
+        went_silent = time.monotonic()
+        st = poll(client, lambda s: s["mode"] == "stop", 2.0)
+        assert time.monotonic() - went_silent < 0.5 + 0.35  # 500 ms, a tick, one poll
+        assert "no SIP" in st["stop_reason"] and st["run_state"] == "paused"
+        # The driver's E_STOP reached the robot, which still listens.
+        with emulator.lock:
+            heard = [c.number for _, c in emulator.device.received]
+            speed = emulator.device.motion.speed_mps
+        assert Arcos.E_STOP in heard and speed == 0.0
