@@ -13,6 +13,13 @@ The fit error is the RMS of |m - V| - B over the samples (µT). A fit is refused
 span three dimensions (a sensor turned about one axis only leaves the sphere undetermined), or
 when the error exceeds a threshold. Soft iron is not modelled (the thesis does not either).
 
+Planar hard iron (:func:`fit_hard_iron_planar`, beyond the thesis): a ground robot can only
+turn about its vertical axis, so its readings lie on a circle, not a sphere, and the 3D fit
+is refused. The horizontal readings still satisfy (B_x - V_x)² + (B_y - V_y)² = B_h², linear
+in [2V_x, 2V_y, B_h² - V_x² - V_y²] the same way. V_z is not observable from such a turn; it
+is reported as 0 (on level ground the heading uses the horizontal components only). The
+turn must cover at least ``min_turn_rad`` about the fitted centre.
+
 Accelerometer (per axis, thesis 4.2.1): with readings ``z_up`` (axis pointing up) and
 ``z_down`` (axis pointing down) in m/s², S_a = (z_down - z_up - 2g) / (2g) and the bias is the
 mean of the two; a corrected reading is (raw - bias) / (1 + S_a).
@@ -33,6 +40,7 @@ __all__ = [
     "HardIronFitParams",
     "accel_bias_scale",
     "fit_hard_iron",
+    "fit_hard_iron_planar",
 ]
 
 STANDARD_GRAVITY_MPS2 = 9.80665
@@ -43,12 +51,14 @@ class HardIronFitParams:
     """When to refuse a fit: sample count, spread (µT) and the RMS error limit (µT).
 
     ``min_spread_ratio`` is the smallest singular value of the centred samples relative to the
-    largest: below it the samples are (nearly) planar or collinear.
+    largest: below it the samples are (nearly) planar or collinear. ``min_turn_rad``: the
+    planar fit needs readings over this much of a turn (270°).
     """
 
     min_samples: int = 8
     min_spread_ratio: float = 0.05
     max_rms_error_ut: float = 2.5
+    min_turn_rad: float = 1.5 * np.pi
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,6 +117,56 @@ def fit_hard_iron(
         )
     return HardIronCalibration(
         offset_ut=(float(offset[0]), float(offset[1]), float(offset[2])),
+        field_ut=field,
+        rms_error_ut=rms,
+        n_samples=n,
+    )
+
+
+def fit_hard_iron_planar(
+    samples_ut: FloatArray, params: HardIronFitParams | None = None
+) -> HardIronCalibration:
+    """Fit V_x, V_y and the horizontal field B_h to readings (n, 3) taken while turning on
+    level ground (see the module docstring); ``field_ut`` is B_h. Raises CalibrationError."""
+    params = params or HardIronFitParams()
+    m = np.asarray(samples_ut, dtype=np.float64)
+    if m.ndim != 2 or m.shape[1] != 3:
+        raise CalibrationError(f"hard-iron fit needs an (n, 3) array of readings, got {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise CalibrationError("hard-iron fit: the samples contain NaN or inf; drop them first")
+    n = m.shape[0]
+    if n < params.min_samples:
+        raise CalibrationError(
+            f"hard-iron fit needs at least {params.min_samples} samples, got {n}: "
+            "record more readings while the robot turns"
+        )
+    h = m[:, :2]
+    X = np.column_stack([h, np.ones(n)])
+    Y = np.sum(h * h, axis=1)
+    beta, *_ = np.linalg.lstsq(X, Y, rcond=None)
+    offset = 0.5 * beta[:2]
+    field_sq = float(beta[2] + offset @ offset)
+    if field_sq <= 0.0:
+        raise CalibrationError("hard-iron fit: no circle fits these samples (B_h² <= 0)")
+    field = float(np.sqrt(field_sq))
+    angles = np.sort(np.arctan2(h[:, 1] - offset[1], h[:, 0] - offset[0]))
+    gaps = np.diff(np.concatenate([angles, angles[:1] + 2.0 * np.pi]))
+    covered = 2.0 * np.pi - float(gaps.max())
+    if covered < params.min_turn_rad:
+        raise CalibrationError(
+            f"hard-iron fit: the readings cover {np.degrees(covered):.0f}° of a turn, "
+            f"{np.degrees(params.min_turn_rad):.0f}° needed: turn the robot further"
+        )
+    residuals = np.linalg.norm(h - offset, axis=1) - field
+    rms = float(np.sqrt(np.mean(residuals**2)))
+    if rms > params.max_rms_error_ut:
+        raise CalibrationError(
+            f"hard-iron fit error {rms:.3g} µT exceeds {params.max_rms_error_ut} µT: the "
+            "readings are not on one circle (magnetic disturbance nearby, uneven ground); "
+            "recalibrate away from metal"
+        )
+    return HardIronCalibration(
+        offset_ut=(float(offset[0]), float(offset[1]), 0.0),
         field_ut=field,
         rms_error_ut=rms,
         n_samples=n,

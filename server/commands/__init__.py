@@ -5,4 +5,11 @@ Each module here exposes ``register(subparsers) -> None``, which adds its parser
 every module listed in :data:`COMMAND_MODULES`.
 """
 
-COMMAND_MODULES: tuple[str, ...] = ("serve", "bench_server", "loc_bench", "orient_bench", "emulate")
+COMMAND_MODULES: tuple[str, ...] = (
+    "serve",
+    "bench_server",
+    "loc_bench",
+    "orient_bench",
+    "emulate",
+    "calibrate",
+)

@@ -12,6 +12,7 @@ from core.loc.calibration import (
     HardIronFitParams,
     accel_bias_scale,
     fit_hard_iron,
+    fit_hard_iron_planar,
 )
 from core.loc.errors import CalibrationError
 
@@ -96,3 +97,37 @@ def test_accelerometer_calibration_recovers_planted_bias_and_scale() -> None:
     assert cal.apply(up) == pytest.approx(-g)
     with pytest.raises(CalibrationError, match="swapped"):
         accel_bias_scale(down, up, g)
+
+
+def _turning(n: int, turn_rad: float, rng: np.random.Generator) -> np.ndarray:
+    """A level sensor turned about the vertical through ``turn_rad``: readings on a circle."""
+    dip = 0.6
+    yaw = np.linspace(0.0, turn_rad, n)
+    h = FIELD_UT * math.cos(dip)
+    body = np.column_stack(
+        [h * np.cos(yaw), -h * np.sin(yaw), np.full(n, FIELD_UT * math.sin(dip))]
+    )
+    out: np.ndarray = body + OFFSET_UT + 0.3 * rng.standard_normal((n, 3))
+    return out
+
+
+def test_planar_fit_recovers_the_horizontal_offset_from_one_turn() -> None:
+    rng = np.random.default_rng(3)
+    samples = _turning(300, 2.0 * math.pi, rng)
+    with pytest.raises(CalibrationError, match="three dimensions"):
+        fit_hard_iron(samples)  # the sphere fit cannot use a ground robot's turn
+    cal = fit_hard_iron_planar(samples)
+    np.testing.assert_allclose(cal.offset_ut[:2], OFFSET_UT[:2], atol=0.1)
+    assert cal.offset_ut[2] == 0.0  # not observable from a level turn
+    assert cal.field_ut == pytest.approx(FIELD_UT * math.cos(0.6), abs=0.1)
+    assert cal.rms_error_ut < 0.5
+
+
+def test_planar_fit_refuses_a_short_turn_and_a_disturbed_one() -> None:
+    rng = np.random.default_rng(4)
+    with pytest.raises(CalibrationError, match="turn the robot further"):
+        fit_hard_iron_planar(_turning(200, math.pi, rng))
+    disturbed = _turning(200, 2.0 * math.pi, rng)
+    disturbed[:100, :2] += 8.0  # a steel cabinet during half the turn
+    with pytest.raises(CalibrationError, match="away from metal"):
+        fit_hard_iron_planar(disturbed)
