@@ -314,6 +314,8 @@ def test_amrisim_quirks() -> None:
     (identity,) = peer.send(2)
     assert isinstance(identity, SyncReply) and identity.name == "AMRISim"
     peer.send(Command.OPEN)
+    (_, before_enable), *_ = sips(peer.run(0.15))
+    assert before_enable.motors_enabled  # reported on, though ENABLE has not come yet
     peer.send(Command.ENABLE, 1)
     peer.send(Command.VEL, 200)
     out = sips(peer.run(3.5))

@@ -30,7 +30,8 @@ class EmulatorConfig:
     client leaving without CLOSE leaves the session OPEN (as a serial robot whose cable was
     pulled), to exercise the client's "already open" path. ``amrisim_quirks``: behave like
     the MobileSim-family simulator of section 9 (SIP type always 0x32, watchdog only
-    counted, all sonar in each SIP, temperature -127, DIGIN/DIGOUT 0xFF, name AMRISim).
+    counted, all sonar in each SIP, temperature -127, DIGIN/DIGOUT 0xFF, the motors flag set
+    before ENABLE, name AMRISim).
     ``legacy_sip``: end the SIP after DIGOUT (old firmware).
     """
 

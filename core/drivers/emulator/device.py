@@ -363,6 +363,7 @@ class P3ATDevice:
         flags |= int(self.sonar_enabled[1]) << 2
         if cfg.amrisim_quirks:
             flags |= 0x18 if any(self.sonar_enabled) else 0
+            flags |= 0x01  # the simulator reports its motors on even before ENABLE
         optional: dict[str, int | None] = {}
         if not cfg.legacy_sip:
             optional = {
