@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.nav._grid_kernel import COMPILED
 from core.types import FloatArray
 
 
@@ -56,8 +57,10 @@ class GridParams:
 class CertaintyGrid:
     """The histogram grid; see the module docstring for layout and conventions."""
 
-    def __init__(self, params: GridParams | None = None) -> None:
+    def __init__(self, params: GridParams | None = None, *, compiled: bool = True) -> None:
         self.params = params or GridParams()
+        #: Use the compiled sweep (numba) when it is available.
+        self.compiled = compiled
         n = self.params.global_cells
         self.cells: FloatArray = np.zeros((n, n), dtype=np.float64)
         self.origin_xy_m = (0.0, 0.0)
@@ -155,6 +158,50 @@ class CertaintyGrid:
         # Repeated indices read the same old value and write the same new one: each
         # cell on any beam is lowered once per sweep.
         cells[flat] = np.maximum(cells[flat] - p.clear_decrement, 0.0)
+
+    def sweep(
+        self,
+        origins_x_m: FloatArray,
+        origins_y_m: FloatArray,
+        cos_heading: FloatArray,
+        sin_heading: FloatArray,
+        ranges_m: FloatArray,
+        min_range_m: float,
+    ) -> int:
+        """One sonar sweep: :meth:`clear_beams`, then :meth:`add_hits` at the echoes in
+        [``min_range_m``, ``max_update_range_m``]; returns the cells incremented.
+
+        Runs the compiled loop of :mod:`core.nav._grid_kernel` when numba is installed and
+        ``compiled`` is set (same result, several times faster), numpy otherwise.
+        """
+        p = self.params
+        if self.compiled and COMPILED is not None:
+            return COMPILED(
+                self.cells,
+                self.origin_xy_m[0],
+                self.origin_xy_m[1],
+                1.0 / p.cell_m,
+                origins_x_m,
+                origins_y_m,
+                cos_heading,
+                sin_heading,
+                ranges_m,
+                self._clear_samples_cells,
+                p.max_update_range_m,
+                p.clear_margin_m,
+                p.clear_decrement,
+                min_range_m,
+                p.limit,
+            )
+        self.clear_beams(origins_x_m, origins_y_m, cos_heading, sin_heading, ranges_m)
+        r = ranges_m
+        hit = (r <= p.max_update_range_m) & (r >= min_range_m)
+        if not hit.any():
+            return 0
+        return self.add_hits(
+            origins_x_m[hit] + r[hit] * cos_heading[hit],
+            origins_y_m[hit] + r[hit] * sin_heading[hit],
+        )
 
     def decay(self, x_m: float, y_m: float, dt_s: float) -> None:
         if self.params.decay_per_s <= 0.0 or dt_s <= 0.0:

@@ -102,10 +102,7 @@ class SonarGridUpdater:
             return 0
         r = self._median(idx, ranges[idx])
         ox, oy, cb, sb = self.ring.beams(pose, idx)
-        self.grid.clear_beams(ox, oy, cb, sb, r)
-        hit = (r <= self.grid.params.max_update_range_m) & (r >= self.ring.min_range_m)
-        if hit.any():
-            self.hits = self.grid.add_hits(ox[hit] + r[hit] * cb[hit], oy[hit] + r[hit] * sb[hit])
+        self.hits = self.grid.sweep(ox, oy, cb, sb, r, self.ring.min_range_m)
         return self.hits
 
     def _median(self, idx: npt.NDArray[np.intp], fresh_ranges: FloatArray) -> FloatArray:

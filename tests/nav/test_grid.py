@@ -132,3 +132,41 @@ def test_empty_window_gives_zero_forces():
     calc = SectorForceCalculator(33, 0.1, SectorParams())
     f = calc.forces(np.zeros((33, 33)), 1.0)
     assert f.north == f.west == f.east == 0.0
+
+
+def test_the_compiled_sweep_is_needed_for_speed_and_present():
+    """numba is a dependency: the fast path must be there (the numpy one is the fallback)."""
+    from core.nav._grid_kernel import COMPILED
+
+    assert COMPILED is not None
+
+
+sweep_case = st.tuples(
+    st.integers(1, 16),
+    st.floats(-3.0, 3.0),
+    st.floats(-3.0, 3.0),
+    st.floats(-math.pi, math.pi),
+    st.integers(0, 2**32 - 1),
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(sweep_case)
+def test_compiled_and_numpy_sweeps_give_identical_grids(case):
+    beams, x, y, heading, seed = case
+    rng = np.random.default_rng(seed)
+    params = GridParams(global_cells=61, active_cells=11, recentre_cells=20, clear_decrement=0.5)
+    fast, slow = CertaintyGrid(params), CertaintyGrid(params, compiled=False)
+    start = rng.integers(0, 5, (61, 61)).astype(np.float64)  # content to clear and to saturate
+    for grid in (fast, slow):
+        grid.reset(0.0, 0.0)
+        grid.cells[:] = start
+    for _ in range(4):  # a few sweeps, so clearing meets earlier hits
+        ox = x + rng.uniform(-0.3, 0.3, beams)
+        oy = y + rng.uniform(-0.3, 0.3, beams)
+        angle = heading + rng.uniform(-math.pi, math.pi, beams)
+        # Ranges past the update range, under the minimum, and beyond the grid's edge.
+        r = rng.choice([0.05, 0.4, 1.3, 2.9, 3.3, 4.9, 9.0], beams) + rng.uniform(0, 0.05, beams)
+        hits = [g.sweep(ox, oy, np.cos(angle), np.sin(angle), r, 0.1) for g in (fast, slow)]
+        assert hits[0] == hits[1]
+    np.testing.assert_array_equal(fast.cells, slow.cells)
