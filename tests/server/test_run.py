@@ -60,6 +60,8 @@ def test_pause_and_single_step(client: TestClient) -> None:
 
 
 def test_stop_from_any_client_wins(client: TestClient) -> None:
+    # At speed max a whole run can end between two polls: watch it at 4x real time.
+    assert client.put("/api/run/speed", json={"speed": "4"}, headers=AUTH).status_code == 200
     client.post("/api/run/start", headers=AUTH)
     wait_for(client, lambda s: s["speed_mps"] > 0.2)
     r = client.post("/api/run/stop")  # no token, no lease
@@ -133,4 +135,9 @@ def test_a_failing_navigator_stops_the_robot_and_the_loop_lives(client: TestClie
     # The loop task survived: the session still answers and still runs when asked.
     session.install_navigator(BBFHNavigator(session.robot))
     assert client.post("/api/run/start", headers=AUTH).status_code == 200
-    wait_for(client, lambda s: s["run_state"] == "running" and s["time_s"] > st["time_s"], 5.0)
+    # (At speed max the run may already have finished by the first poll.)
+    wait_for(
+        client,
+        lambda s: s["run_state"] in ("running", "finished") and s["time_s"] > st["time_s"],
+        5.0,
+    )
