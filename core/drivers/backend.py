@@ -17,7 +17,8 @@ pyserial URL (``/dev/ttyUSB0``, ``socket://127.0.0.1:8101`` for MobileSim / AMRI
 ``read()`` returns a :class:`RobotReading`: ``time_s`` (host monotonic time of the newest
 SIP), ``odometry`` (:class:`~core.types.Pose2D` in the odometry frame started at
 connection: x forward, heading CCW, m and rad), ``speed_mps`` / ``turn_rate_radps`` (from
-the wheels), ``sonar_ranges_m`` and ``sonar_fresh`` aligned index by index with
+the wheels) and the wheel speeds ``left_wheel_mps`` / ``right_wheel_mps``,
+``sonar_ranges_m`` and ``sonar_fresh`` aligned index by index with
 ``core.robots.load_robot("p3at").sonars`` (fresh = measured since the previous
 ``read``; discs arrive a few per SIP, so a sweep is usually partial), and ``link`` (a
 :class:`~core.drivers.p3at_types.LinkStatus`: connected / lost / closed, whether the
