@@ -11,6 +11,7 @@ import {
 } from "./lib.mjs";
 
 const NFNAV = join(ROOT, ".venv", "bin", "nfnav");
+const SCREENSHOT = process.env.NFNAV_ROBOT_SCREENSHOT ?? "/tmp/nfnav-console-robot.png";
 
 async function main() {
   const port = await freePort();
@@ -79,6 +80,8 @@ async function main() {
       errors.push(...late);
     });
 
+    await op.screenshot({ path: SCREENSHOT });
+    console.log(`screenshot: ${SCREENSHOT}`);
     check(errors.length === 0, `console errors:\n${errors.join("\n")}`);
     console.log("e2e robot: all steps passed");
   } catch (err) {
