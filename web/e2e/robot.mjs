@@ -62,6 +62,15 @@ async function main() {
       await waitFor("stop after release", async () => Math.abs((await state()).speed_mps) < 0.02, 3000);
     });
 
+    await step("robot: the on-screen pad turns the robot while pressed", async () => {
+      const left = op.locator('.pad button[data-key="a"]');
+      await left.hover();
+      await op.mouse.down();
+      await waitFor("turning", async () => (await state()).turn_rate_radps > 0.3, 5000);
+      await op.mouse.up();
+      await waitFor("stop after release", async () => Math.abs((await state()).turn_rate_radps) < 0.02, 3000);
+    });
+
     await step("robot: a pulled link stops the console and the page says why", async () => {
       await op.keyboard.down("w");
       await waitFor("motion", async () => (await state()).speed_mps > 0.1, 5000);
