@@ -29,6 +29,7 @@ from server.errors import ControlDenied, SessionError
 from server.maps_store import MapStore
 from server.session import RobotSession
 from server.settings import Settings, SettingsError
+from server.view3d_proxy import router as view3d_router
 from server.viser_view import ViewParams, ViserView
 from server.ws import router as ws_router
 
@@ -75,6 +76,7 @@ def _add_routes(app: FastAPI) -> None:
     for module in (run, mode, world, maps, params, tuning, state, lease):
         app.include_router(module.router)
     app.include_router(ws_router)
+    app.include_router(view3d_router)
 
 
 def build_openapi() -> dict[str, Any]:

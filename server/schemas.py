@@ -263,4 +263,6 @@ class SessionOut(_Model):
     control_period_s: float
     ws_rate_hz: float
     token_required_for_control: bool
-    viser_url: str | None = None  # the 3D view, or null when it is off
+    # The 3D view through the console's address ("/view3d/"; add ?token=T from another
+    # machine), or null when it is off.
+    viser_url: str | None = None

@@ -16,7 +16,8 @@ offset (µT, body FRD) to remove.
 Every flag has an ``NFNAV_*`` environment twin (``NFNAV_PORT``, ``NFNAV_TOKEN``, ...); a
 flag wins. Without a token one is generated and printed; a non-loopback ``--host`` needs
 an explicit token. The 3D view (viser) runs on loopback at ``--viser-port`` (8080 or the
-next free port; 0: any free port) unless ``--no-3d`` (or ``NFNAV_VISER=off``).
+next free port; 0: any free port) unless ``--no-3d`` (or ``NFNAV_VISER=off``); browsers
+reach it through the console at ``/view3d/``.
 """
 
 from __future__ import annotations
@@ -140,7 +141,7 @@ def _serve(args: argparse.Namespace) -> int:
     else:
         print(f"map {session.map.name}, speed {settings.speed_label}", flush=True)
     if settings.viser:
-        print("3D view: served beside the console (its address: GET /api/session)", flush=True)
+        print(f"3D view: {url}view3d/ (viser on loopback, through the console)", flush=True)
     config = uvicorn.Config(app, log_level="warning", ws="websockets-sansio")
     uvicorn.Server(config).run(sockets=[sock])
     return 0

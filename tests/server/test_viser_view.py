@@ -36,7 +36,9 @@ def test_scene_follows_the_session_and_stops_with_the_server(tmp_path: Path) -> 
     with make_client(tmp_path, viser="on", viser_port=0) as client:
         view: ViserView = client.app.state.viser  # type: ignore[attr-defined]
         session = client.app.state.session  # type: ignore[attr-defined]
-        url = client.get("/api/session").json()["viser_url"]
+        assert client.get("/api/session").json()["viser_url"] == "/view3d/"
+        url = view.url  # the viser server itself, on loopback
+        assert url is not None
         port = urlparse(url).port
         assert url.startswith("http://127.0.0.1:") and port
         with urllib.request.urlopen(url, timeout=5) as page:
@@ -122,3 +124,41 @@ def test_serve_refuses_a_bad_viser_port(capsys: pytest.CaptureFixture[str]) -> N
 
     assert main(["serve", "--viser-port", "99999", "--port", "0"]) == 2
     assert "viser_port 99999" in capsys.readouterr().err
+
+
+def test_the_3d_view_is_served_through_the_console_with_the_token(tmp_path: Path) -> None:
+    """viser listens on loopback only; /view3d serves it at the console's address, to other
+    machines with the token (kept in a cookie for viser's own websocket)."""
+    import viser
+    from fastapi.testclient import TestClient
+    from starlette.websockets import WebSocketDisconnect
+
+    from tests.server.conftest import TOKEN
+
+    with make_client(tmp_path, viser="on", viser_port=0) as client:
+        page = client.get("/view3d/")
+        assert page.status_code == 200 and b"<html" in page.content.lower()
+        protocol = f"viser-v{viser.__version__}"
+        with client.websocket_connect("/view3d", subprotocols=[protocol]) as ws:
+            first = ws.receive_bytes()  # viser's scene messages, through the bridge
+            assert len(first) > 0
+        remote = TestClient(client.app, client=("192.0.2.7", 5000))
+        refused = remote.get("/view3d/")
+        assert refused.status_code == 401 and "token" in refused.text
+        with (
+            pytest.raises(WebSocketDisconnect) as info,
+            remote.websocket_connect("/view3d", subprotocols=[protocol]) as ws,
+        ):
+            ws.receive_bytes()
+        assert info.value.code == 1008
+        page = remote.get(f"/view3d/?token={TOKEN}")
+        assert page.status_code == 200 and remote.cookies.get("nfnav_view3d") == TOKEN
+        with remote.websocket_connect("/view3d", subprotocols=[protocol]) as ws:  # the cookie
+            assert len(ws.receive_bytes()) > 0
+
+
+def test_no_3d_view_no_proxy(tmp_path: Path) -> None:
+    with make_client(tmp_path) as client:
+        assert client.get("/api/session").json()["viser_url"] is None
+        r = client.get("/view3d/")
+        assert r.status_code == 404 and "--no-3d" in r.text

@@ -84,11 +84,12 @@ async function main() {
 
     await step("the 3D panel embeds the reachable viser scene", async () => {
       const url = (await api("GET", "/api/session")).viser_url;
-      check(typeof url === "string" && url.startsWith("http://127.0.0.1:"), `viser_url is ${url}`);
+      check(url === "/view3d/", `viser_url is ${url}`);
       const frame = op.locator("#view3d-frame");
       await frame.waitFor();
-      check((await frame.getAttribute("src")) === url, "the iframe does not point at viser_url");
-      const r = await fetch(url);
+      const src = await frame.getAttribute("src");
+      check(src?.startsWith(url), `the iframe points at ${src}, not at viser_url`);
+      const r = await fetch(base + url);
       const kind = r.headers.get("content-type") ?? "";
       await r.body?.cancel(); // the page itself is loaded by the iframe below
       check(r.ok && kind.startsWith("text/html"), `viser answered ${r.status} ${kind}`);

@@ -11,6 +11,7 @@ from core.nav.registry import controller_names
 from server.api.deps import SessionDep, SettingsDep, Viewer
 from server.errors import NotFoundError
 from server.schemas import SessionOut, TrajectoryOut
+from server.view3d_proxy import PREFIX as VIEW3D_PREFIX
 from server.wire import StateOut
 from server.ws import PROTOCOL
 
@@ -77,5 +78,5 @@ async def get_session_info(
         control_period_s=settings.control_period_s,
         ws_rate_hz=settings.ws_rate_hz,
         token_required_for_control=True,
-        viser_url=None if view is None else view.url,
+        viser_url=None if view is None else VIEW3D_PREFIX + "/",
     )

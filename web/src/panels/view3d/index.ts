@@ -1,5 +1,6 @@
 // 3D: the viser scene the server runs beside the console, embedded as an iframe.
-// Its address comes from GET /api/session (viser_url; null when the server runs --no-3d).
+// Its address comes from GET /api/session (viser_url, a path on the console's own address;
+// null when the server runs --no-3d). The token goes along for browsers on other machines.
 import type { SessionOut } from "../../generated/api";
 import { el, type Panel } from "../../core/panel";
 
@@ -17,9 +18,11 @@ export const view3dPanel: Panel = (ctx) => {
         return;
       }
       note.textContent = "";
-      link.href = s.viser_url;
+      const token = ctx.api.token;
+      const src = token ? `${s.viser_url}?token=${encodeURIComponent(token)}` : s.viser_url;
+      link.href = src;
       link.hidden = false;
-      frame = el("iframe", { id: "view3d-frame", class: "view3d", src: s.viser_url, title: "3D view" });
+      frame = el("iframe", { id: "view3d-frame", class: "view3d", src, title: "3D view" });
       ctx.root.append(frame);
     })
     .catch(() => {
