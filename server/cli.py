@@ -159,6 +159,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_on_p3at(args)
     if args.backend != "sim":
         raise UsageError(f"--backend {args.backend!r}: choose sim or p3at")
+    robot_only = [f for f, v in (("--port", args.port), ("--hub", args.hub)) if v]
+    if args.hard_iron is not None:
+        robot_only.append("--hard-iron")
+    if robot_only:
+        raise UsageError(
+            f"{', '.join(robot_only)}: for a robot; add --backend p3at (the simulator needs none)"
+        )
     world_map = resolve_map(args.map, _parse_size(args.size), args.resolution)
     start = resolve_start(world_map, args.start)
     goal = resolve_goal(world_map, args.goal, start)

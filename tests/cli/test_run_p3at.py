@@ -96,3 +96,9 @@ def test_hard_iron_needs_a_hub(capsys):
     )
     assert code == 2
     assert "--hub" in capsys.readouterr().err
+
+
+def test_robot_flags_without_the_robot_backend_are_refused(capsys):
+    code = main(["run", "--map", "u_trap", "--hub", "socket://127.0.0.1:8102"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--hub" in err and "add --backend p3at" in err
