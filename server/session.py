@@ -33,6 +33,7 @@ from core.loop import Cycle
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
 from core.nav.registry import controller_names, make_navigator
+from core.nav.sonar_grid import SonarGridUpdater
 from core.robots import RobotSpec
 from core.types import Command, Pose2D
 from server.backends import Backend, CycleLoop
@@ -273,9 +274,16 @@ class RobotSession:
         self.touch()
 
     def install_navigator(self, navigator: Navigator) -> None:
-        """Drive on ``navigator`` from the next cycle (same controller, e.g. new parameters)."""
+        """Drive on ``navigator`` from the next cycle (same controller, e.g. new parameters).
+
+        The certainty grid carries over when the old and new grids have the same shape, so
+        a live membership edit does not make the robot forget the obstacles it has seen."""
         locked = self.mode.removeprefix("lock:") if self.mode.startswith("lock:") else None
         navigator.reset(self.map)
+        new_grid = getattr(navigator, "sonar_grid", None)
+        old_grid = getattr(self.navigator, "sonar_grid", None)
+        if isinstance(new_grid, SonarGridUpdater) and isinstance(old_grid, SonarGridUpdater):
+            new_grid.carry_over(old_grid)
         self.navigator = navigator
         lock = getattr(navigator, "lock_behaviour", None)
         if locked is not None and callable(lock):

@@ -84,6 +84,24 @@ class SonarGridUpdater:
         self._history = np.zeros((n, k), dtype=np.float64)
         self._count = np.zeros(n, dtype=np.intp)
 
+    def carry_over(self, other: SonarGridUpdater) -> bool:
+        """Continue from ``other``'s grid and filter state (a navigator rebuilt with new
+        parameters keeps what it has seen). Only when the grids and the filter have the
+        same shape; returns whether it did."""
+        if (
+            other.grid.params != self.grid.params
+            or other.median_window != self.median_window
+            or other.ring.count != self.ring.count
+        ):
+            return False
+        g, o = self.grid, other.grid
+        g.cells[:] = o.cells
+        g.origin_xy_m, g.recentres = o.origin_xy_m, o.recentres
+        self._started, self._last_time_s = other._started, other._last_time_s
+        self._history[:] = other._history
+        self._count[:] = other._count
+        return True
+
     def update(self, observation: Observation) -> int:
         """Apply one observation; returns the number of cells incremented."""
         pose = observation.pose

@@ -107,3 +107,19 @@ def test_localiser_noises_edit_restarts_the_filter(tmp_path: Path) -> None:
             )
             assert r.status_code == 422 and field in r.json()["detail"], r.text
         assert session.tuning.localiser_params.position.r_rssi_db2 == 25.0
+
+
+def test_a_membership_edit_keeps_the_obstacles_seen_so_far(client: TestClient) -> None:
+    session = client.app.state.session  # type: ignore[attr-defined]
+    for _ in range(15):  # a few cycles: the sonar puts the map's obstacles into the grid
+        assert client.post("/api/run/step", headers=AUTH).status_code == 200
+    seen = session.navigator.grid.cells.copy()
+    assert seen.any()
+    version = client.get("/api/params").json()["version"]
+    edit = {"goal_seeking": {"heading_error_deg": {"CE": {"params": [0.0, 20.0]}}}}
+    r = client.put("/api/params/membership", json={"version": version, "terms": edit}, headers=AUTH)
+    assert r.status_code == 200
+    grid = session.navigator.grid
+    assert (grid.cells == seen).all()  # the rebuilt navigator starts from the same grid
+    assert client.post("/api/run/step", headers=AUTH).status_code == 200
+    assert grid.cells.any()
