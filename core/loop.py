@@ -82,7 +82,10 @@ class OnboardLocalisation:
 
     The magnetometer's hard-iron offset is removed with ``hard_iron_ut`` (a calibration made
     beforehand, e.g. :func:`core.loc.calibration.fit_hard_iron`); wheel speeds are tick
-    differences over the time between two encoder readings.
+    differences over the time between two encoder readings. With ``track_m`` and a start
+    pose (``odometry``) the same wheel speeds are also dead-reckoned alone, the odometry the
+    estimate is compared with: forward = the wheels' mean, turn rate = their difference
+    over the track, integrated at the mid-heading of each interval.
     """
 
     def __init__(
@@ -91,10 +94,15 @@ class OnboardLocalisation:
         localiser: Localiser,
         hard_iron_ut: tuple[float, float, float] = (0.0, 0.0, 0.0),
         period_s: float | None = None,
+        track_m: float | None = None,
+        odometry: Pose2D | None = None,
     ) -> None:
         self.sensors = sensors
         self.localiser = localiser
         self.hard_iron_ut = hard_iron_ut
+        self.track_m = track_m
+        #: The wheels' dead reckoning (world frame), when ``track_m`` and a start are given.
+        self.odometry = odometry if track_m else None
         self.period_s = period_s if period_s is not None else 1.0 / sensors.params.imu.rate_hz
         if not (self.period_s > 0.0 and math.isfinite(self.period_s)):
             raise ValueError(f"period_s must be a positive number, got {self.period_s}")
@@ -128,11 +136,25 @@ class OnboardLocalisation:
                     left_mps=(now.left_ticks - last.left_ticks) * now.tick_m / span,
                     right_mps=(now.right_ticks - last.right_ticks) * now.tick_m / span,
                 )
+                self._dead_reckon(encoders, span)
             self._last_encoders = now
         rssi = frame.rssi.dbm if frame.rssi is not None else ()
         self.estimate = self.localiser.step(LocInput(self._pending_dt_s, imu, encoders, rssi))
         self._pending_dt_s = 0.0
         return self.estimate
+
+    def _dead_reckon(self, wheels: EncoderSample, span_s: float) -> None:
+        pose, track = self.odometry, self.track_m
+        if pose is None or not track or wheels.left_mps is None or wheels.right_mps is None:
+            return
+        v = 0.5 * (wheels.left_mps + wheels.right_mps)
+        w = (wheels.right_mps - wheels.left_mps) / track
+        mid = pose.heading_rad + 0.5 * w * span_s
+        self.odometry = Pose2D(
+            pose.x_m + v * math.cos(mid) * span_s,
+            pose.y_m + v * math.sin(mid) * span_s,
+            pose.heading_rad + w * span_s,
+        )
 
 
 def make_onboard_localisation(
@@ -155,7 +177,9 @@ def make_onboard_localisation(
     )
     sensors = world_map_sensors(world_map, robot, sp, rng)
     localiser = FusionLocaliser(lp, world_map.access_points)
-    return OnboardLocalisation(sensors, localiser, hard_iron_ut=sp.imu.hard_iron_ut)
+    return OnboardLocalisation(
+        sensors, localiser, hard_iron_ut=sp.imu.hard_iron_ut, track_m=robot.track_m, odometry=start
+    )
 
 
 class ControlLoop:

@@ -11,8 +11,9 @@ Layout (every key always present; unknown values are ``null``):
   null for the simulator;
 - ``pose_true`` / ``pose_est`` / ``pose_odom``: ``{x_m, y_m, heading_rad}`` in the world
   frame. ``pose_true`` is the simulator's true pose; a robot has no ground truth, so there
-  it is the odometry placed at the start (and ``pose_odom`` the same; null in simulation).
-  The estimate exists with ``--localiser on`` (simulator) or a sensor hub (robot);
+  it is the odometry placed at the start (and ``pose_odom`` the same). In simulation
+  ``pose_odom`` is the simulated encoders dead-reckoned alone (with ``--localiser on`` and a
+  robot with a wheel track; else null). The estimate exists with ``--localiser on`` (simulator) or a sensor hub (robot);
   ``covariance``: the estimate's 2x2 position covariance (m^2), row-major, or null;
 - ``attitude_true`` / ``attitude_est``: ``{roll_rad, pitch_rad, yaw_rad}``;
 - ``sonar``: ``{ranges_m, origins_xy_m, headings_rad}`` in the world frame;
@@ -84,7 +85,7 @@ def build_state(session: RobotSession) -> dict[str, object]:
         "speed": "max" if session.speed_factor is None else session.speed_factor,
         "pose_true": pose_json(snap.pose),
         "pose_est": pose_json(est.pose if est is not None else None),
-        "pose_odom": pose_json(snap.pose) if backend.paced_by_robot else None,
+        "pose_odom": pose_json(backend.odometry_pose()),
         "covariance": [list(r) for r in est.position_cov_m2] if est is not None else None,
         # The simulator's ground is flat: true roll and pitch are zero (on a robot: the
         # odometry's yaw, nothing measured about roll and pitch but the estimate's).

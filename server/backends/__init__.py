@@ -60,6 +60,9 @@ class Backend(Protocol):
 
     def snapshot(self) -> SimSnapshot: ...
 
+    def odometry_pose(self) -> Pose2D | None:
+        """The wheels' dead reckoning in the world frame (None when nothing measures it)."""
+
     def rewire(
         self,
         navigator: Navigator,

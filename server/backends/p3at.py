@@ -125,6 +125,9 @@ class P3ATBackend:
             in_contact=stalled,
         )
 
+    def odometry_pose(self) -> Pose2D | None:
+        return self.loop.pose
+
     def link(self) -> dict[str, object] | None:
         st = self.robot.status
         reading = self.loop.last_reading

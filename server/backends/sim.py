@@ -63,6 +63,11 @@ class SimBackend:
     def snapshot(self) -> SimSnapshot:
         return self.sim.snapshot()
 
+    def odometry_pose(self) -> Pose2D | None:
+        """The simulated encoders dead-reckoned (only when the localiser's sensors run)."""
+        loc = self.loop.localisation
+        return loc.odometry if loc is not None else None
+
     def rewire(
         self,
         navigator: Navigator,

@@ -28,6 +28,8 @@ export interface ConsoleState {
   grid: GridFrame | null;
   trail: [number, number][];
   estTrail: [number, number][];
+  // The wheels' dead reckoning (simulator with the localiser; on a robot it is the trail).
+  odomTrail: [number, number][];
 }
 
 export type Action =
@@ -47,6 +49,7 @@ export const initialState: ConsoleState = {
   grid: null,
   trail: [],
   estTrail: [],
+  odomTrail: [],
 };
 
 function pushTrail(trail: [number, number][], x: number, y: number): [number, number][] {
@@ -62,7 +65,7 @@ export function reduce(s: ConsoleState, a: Action): ConsoleState {
     case "connected":
       return { ...s, connected: a.connected };
     case "snapshot":
-      return { ...s, state: a.state, world: a.world, mapVersion: a.mapVersion, trail: [], estTrail: [] };
+      return { ...s, state: a.state, world: a.world, mapVersion: a.mapVersion, trail: [], estTrail: [], odomTrail: [] };
     case "world":
       return { ...s, world: a.world, mapVersion: a.mapVersion };
     case "grid":
@@ -72,15 +75,20 @@ export function reduce(s: ConsoleState, a: Action): ConsoleState {
       const state = { ...s.state, ...a.changes } as StateOut;
       let trail = s.trail;
       let estTrail = s.estTrail;
+      let odomTrail = s.odomTrail;
       const jumped = Math.hypot(state.pose_true.x_m - s.state.pose_true.x_m, state.pose_true.y_m - s.state.pose_true.y_m) > 1.0;
       // A reset, a new start or a new map: the old trail belongs to another run.
       if (state.time_s < s.state.time_s || jumped) {
         trail = [];
         estTrail = [];
+        odomTrail = [];
       }
       trail = pushTrail(trail, state.pose_true.x_m, state.pose_true.y_m);
       if (state.pose_est) estTrail = pushTrail(estTrail, state.pose_est.x_m, state.pose_est.y_m);
-      return { ...s, state, trail, estTrail };
+      if (state.pose_odom && state.backend === "sim") {
+        odomTrail = pushTrail(odomTrail, state.pose_odom.x_m, state.pose_odom.y_m);
+      }
+      return { ...s, state, trail, estTrail, odomTrail };
     }
   }
 }

@@ -51,8 +51,10 @@ export const mapPanel: Panel = (ctx) => {
     g.fillRect(0, 0, w, h);
     drawGrid(g, view, w, h, s.grid);
     if (s.world) drawWorld(g, view, w, h, s.world);
+    drawTrail(g, view, w, h, s.odomTrail, "#a8a29e");
     drawTrail(g, view, w, h, s.trail, "#1d3557");
     drawTrail(g, view, w, h, s.estTrail, "#6a4c93");
+    canvas.dataset["odomPoints"] = String(s.odomTrail.length);
     if (s.state) {
       drawGoal(g, view, w, h, s.state.goal_xy_m);
       drawRobot(g, view, w, h, s.state);
