@@ -13,7 +13,8 @@ Layout (every key always present; unknown values are ``null``):
   frame. ``pose_true`` is the simulator's true pose; a robot has no ground truth, so there
   it is the odometry placed at the start (and ``pose_odom`` the same). In simulation
   ``pose_odom`` is the simulated encoders dead-reckoned alone (with ``--localiser on`` and a
-  robot with a wheel track; else null). The estimate exists with ``--localiser on`` (simulator) or a sensor hub (robot);
+  robot with a wheel track; else null). The estimate exists with ``--localiser on``
+  (simulator) or a sensor hub (robot);
   ``covariance``: the estimate's 2x2 position covariance (m^2), row-major, or null;
 - ``attitude_true`` / ``attitude_est``: ``{roll_rad, pitch_rad, yaw_rad}``;
 - ``sonar``: ``{ranges_m, origins_xy_m, headings_rad}`` in the world frame;
