@@ -20,6 +20,7 @@ import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -51,6 +52,8 @@ __all__ = [
     "ONBOARD_LOCALISER_PARAMS",
     "ControlLoop",
     "Cycle",
+    "Decider",
+    "Decision",
     "OnboardLocalisation",
     "make_onboard_localisation",
 ]
@@ -75,6 +78,43 @@ class Cycle:
     true_pose: Pose2D
     goal_reached: bool
     estimate: Estimate | None = None
+
+
+class Decision(NamedTuple):
+    """What :meth:`Decider.decide` settled: the observation as the navigator saw it, the
+    command to send, the navigator's own command, its step time and whether it is at the
+    goal."""
+
+    observation: Observation
+    command: Command
+    nav_command: Command
+    step_us: float
+    goal_reached: bool
+
+
+class Decider:
+    """The decision half of every loop's cycle (simulator and robot alike).
+
+    The navigator always steps (so its grid keeps up while overridden), on the observation
+    marked ``in_control=False`` when the previous command was an override; the override,
+    or stop at the goal, replaces its command.
+    """
+
+    def __init__(self) -> None:
+        self._in_control = True  # the navigator's previous command was the one sent
+
+    def decide(self, navigator: Navigator, obs: Observation, override: Command | None) -> Decision:
+        if not self._in_control:
+            obs = replace(obs, in_control=False)
+        self._in_control = override is None
+        t0 = time.perf_counter_ns()
+        nav_command = navigator.step(obs)
+        step_us = (time.perf_counter_ns() - t0) / 1000.0
+        reached = navigator.goal_reached
+        command = override if override is not None else nav_command
+        if reached and override is None:
+            command = Command.stop()
+        return Decision(obs, command, nav_command, step_us, reached)
 
 
 class OnboardLocalisation:
@@ -200,7 +240,7 @@ class ControlLoop:
         self.goal_xy_m = goal_xy_m
         self.control_period_s = control_period_s
         self.localisation = localisation
-        self._in_control = True  # the navigator's previous command was the one sent
+        self._decider = Decider()
         if localisation is not None:
             # The first readings (t = 0) seed the attitude and the first estimate.
             localisation.poll(sim, 0.0)
@@ -243,17 +283,15 @@ class ControlLoop:
         The navigator always steps, so its grid keeps up while it is overridden. With
         ``act=False`` nothing is sent and time does not move (a goal check).
         """
-        obs = self.observe()
-        if not self._in_control:
-            obs = replace(obs, in_control=False)
-        self._in_control = override is None
-        t0 = time.perf_counter_ns()
-        nav_command = self.navigator.step(obs)
-        step_us = (time.perf_counter_ns() - t0) / 1000.0
-        reached = self.navigator.goal_reached
-        command = override if override is not None else nav_command
-        if reached and override is None:
-            command = Command.stop()
+        d = self._decider.decide(self.navigator, self.observe(), override)
         if act:
-            self.act(command)
-        return Cycle(obs, command, nav_command, step_us, self.sim.pose, reached, self.estimate)
+            self.act(d.command)
+        return Cycle(
+            d.observation,
+            d.command,
+            d.nav_command,
+            d.step_us,
+            self.sim.pose,
+            d.goal_reached,
+            self.estimate,
+        )

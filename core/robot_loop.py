@@ -23,9 +23,9 @@ from __future__ import annotations
 import math
 import statistics
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from core.bench.episode import steering_measure
 from core.loc.localiser import (
@@ -38,11 +38,15 @@ from core.loc.localiser import (
     LocInput,
 )
 from core.loc.params import load_localiser_params
-from core.loop import ONBOARD_LOCALISER_PARAMS, Cycle
+from core.loop import ONBOARD_LOCALISER_PARAMS, Cycle, Decider
 from core.maps.model import AccessPoint
 from core.nav.base import Navigator
 from core.robots import RobotSpec
 from core.types import Command, Observation, Pose2D
+
+if TYPE_CHECKING:  # the driver's types; importing them at run time would load pyserial
+    from core.drivers.backend import RobotReading
+    from core.drivers.hub import TimedImu
 
 __all__ = [
     "HubLocalisation",
@@ -56,68 +60,10 @@ __all__ = [
 ]
 
 
-class ImuLike(Protocol):
-    @property
-    def accel_mps2(self) -> tuple[float, float, float]: ...
-    @property
-    def gyro_radps(self) -> tuple[float, float, float]: ...
-    @property
-    def mag_ut(self) -> tuple[float, float, float]: ...
-
-
-class TimedImuLike(Protocol):
-    @property
-    def hub_time_s(self) -> float: ...
-    @property
-    def sample(self) -> ImuLike: ...
-
-
-class RssiLike(Protocol):
-    @property
-    def ap_id(self) -> str: ...
-    @property
-    def dbm(self) -> float: ...
-
-
-class TimedRssiLike(Protocol):
-    @property
-    def host_time_s(self) -> float: ...
-    @property
-    def sample(self) -> RssiLike: ...
-
-
-class HubReadingLike(Protocol):
-    @property
-    def imu(self) -> Sequence[TimedImuLike]: ...
-    @property
-    def rssi(self) -> Mapping[str, TimedRssiLike]: ...
-
-
-class RobotReadingLike(Protocol):
-    @property
-    def time_s(self) -> float: ...
-    @property
-    def odometry(self) -> Pose2D: ...
-    @property
-    def stalled(self) -> bool: ...
-    @property
-    def sip_count(self) -> int: ...
-    @property
-    def reconnects(self) -> int: ...
-    @property
-    def left_wheel_mps(self) -> float: ...
-    @property
-    def right_wheel_mps(self) -> float: ...
-    @property
-    def hub(self) -> HubReadingLike | None: ...
-
-    def to_observation(
-        self, goal_xy_m: tuple[float, float] | None, pose: Pose2D | None = None
-    ) -> Observation: ...
-
-
 class RobotBackend(Protocol):
-    def read(self) -> RobotReadingLike: ...
+    """The ``Robot`` of architecture.md on hardware (:class:`core.drivers.backend.P3ATRobot`)."""
+
+    def read(self) -> RobotReading: ...
 
     def wait_next(self, timeout_s: float) -> bool: ...
 
@@ -173,11 +119,11 @@ class HubLocalisation:
         self._last_sip_s: float | None = None
         self._rssi_seen_s: dict[str, float] = {}
 
-    def feed(self, reading: RobotReadingLike) -> Estimate | None:
+    def feed(self, reading: RobotReading) -> Estimate | None:
         encoders = EncoderSample(left_mps=reading.left_wheel_mps, right_mps=reading.right_wheel_mps)
         hub = reading.hub
         rssi: tuple[tuple[str, float], ...] = ()
-        samples: Sequence[TimedImuLike] = ()
+        samples: Sequence[TimedImu] = ()
         if hub is not None:
             samples = hub.imu
             fresh = []
@@ -236,9 +182,9 @@ class RobotLoop:
         self.goal_xy_m = goal_xy_m
         self.control_period_s = control_period_s
         self.localisation = localisation
-        self.last_reading: RobotReadingLike | None = None
+        self.last_reading: RobotReading | None = None
         self.last_sent = False
-        self._in_control = True  # the navigator's previous command was the one sent
+        self._decider = Decider()
         self._anchor = start
         self._pose = start
         self._pending_pose: Pose2D | None = start
@@ -264,7 +210,8 @@ class RobotLoop:
         """From the next reading on, the robot's current pose is ``pose``."""
         self._pending_pose = pose
 
-    def observe(self) -> tuple[RobotReadingLike, Observation]:
+    def observe(self) -> Observation:
+        """The newest reading (kept in ``last_reading``) as the navigator's observation."""
         reading = self.robot.read()
         restarted = (
             self._reconnects is not None and reading.reconnects != self._reconnects
@@ -279,27 +226,25 @@ class RobotLoop:
         self.last_reading = reading
         estimate = self.localisation.feed(reading) if self.localisation is not None else None
         pose = estimate.pose if estimate is not None else self._pose
-        return reading, reading.to_observation(self.goal_xy_m, pose)
+        return reading.to_observation(self.goal_xy_m, pose)
 
     def act(self, command: Command) -> None:
         self.last_sent = self.robot.send(command)
 
     def cycle(self, override: Command | None = None, act: bool = True) -> Cycle:
         """One cycle on the newest reading; ``override`` replaces the navigator's command."""
-        _, obs = self.observe()
-        if not self._in_control:
-            obs = replace(obs, in_control=False)
-        self._in_control = override is None
-        t0 = time.perf_counter_ns()
-        nav_command = self.navigator.step(obs)
-        step_us = (time.perf_counter_ns() - t0) / 1000.0
-        reached = self.navigator.goal_reached
-        command = override if override is not None else nav_command
-        if reached and override is None:
-            command = Command.stop()
+        d = self._decider.decide(self.navigator, self.observe(), override)
         if act:
-            self.act(command)
-        return Cycle(obs, command, nav_command, step_us, self._pose, reached, self.estimate)
+            self.act(d.command)
+        return Cycle(
+            d.observation,
+            d.command,
+            d.nav_command,
+            d.step_us,
+            self._pose,
+            d.goal_reached,
+            self.estimate,
+        )
 
 
 @dataclass(frozen=True, slots=True)
