@@ -12,30 +12,19 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Protocol
 
 import numpy as np
 
-from core.drivers.backend import RobotReading
 from core.loc.calibration import HardIronCalibration, HardIronFitParams, fit_hard_iron_planar
 from core.loc.errors import CalibrationError
+from core.robot_loop import RobotBackend
 from core.types import Command
 
 __all__ = ["calibrate_hard_iron"]
 
 
-class TurningRobot(Protocol):
-    def read(self) -> RobotReading: ...
-
-    def wait_next(self, timeout_s: float) -> bool: ...
-
-    def send(self, command: Command) -> bool: ...
-
-    def stop(self, reason: str = ...) -> None: ...
-
-
 def calibrate_hard_iron(
-    robot: TurningRobot,
+    robot: RobotBackend,
     turn_rate_radps: float = math.radians(20.0),
     turns: float = 1.25,
     params: HardIronFitParams | None = None,

@@ -76,22 +76,56 @@ class HardIronCalibration:
         return corrected
 
 
+def _checked_samples(samples_ut: FloatArray, params: HardIronFitParams, how: str) -> FloatArray:
+    """The readings as an (n, 3) float array, refused when malformed or too few; ``how``
+    says how to record more."""
+    m: FloatArray = np.asarray(samples_ut, dtype=np.float64)
+    if m.ndim != 2 or m.shape[1] != 3:
+        raise CalibrationError(f"hard-iron fit needs an (n, 3) array of readings, got {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise CalibrationError("hard-iron fit: the samples contain NaN or inf; drop them first")
+    if m.shape[0] < params.min_samples:
+        raise CalibrationError(
+            f"hard-iron fit needs at least {params.min_samples} samples, got {m.shape[0]}: "
+            f"record more readings {how}"
+        )
+    return m
+
+
+def _fit_centre(points: FloatArray, shape: str, field_name: str) -> tuple[FloatArray, float]:
+    """Centre V and radius B of the sphere (or circle) |p - V| = B through ``points`` (n, k),
+    by the linear least squares of the module docstring."""
+    n, k = points.shape
+    X = np.column_stack([points, np.ones(n)])
+    Y = np.sum(points * points, axis=1)
+    beta, *_ = np.linalg.lstsq(X, Y, rcond=None)
+    offset: FloatArray = 0.5 * beta[:k]
+    field_sq = float(beta[k] + offset @ offset)
+    if field_sq <= 0.0:
+        raise CalibrationError(f"hard-iron fit: no {shape} fits these samples ({field_name}² <= 0)")
+    return offset, float(np.sqrt(field_sq))
+
+
+def _rms_error(
+    points: FloatArray, offset: FloatArray, field: float, params: HardIronFitParams, why: str
+) -> float:
+    """RMS of |p - V| - B (µT), refused above the limit; ``why`` names the likely causes."""
+    residuals = np.linalg.norm(points - offset, axis=1) - field
+    rms = float(np.sqrt(np.mean(residuals**2)))
+    if rms > params.max_rms_error_ut:
+        raise CalibrationError(
+            f"hard-iron fit error {rms:.3g} µT exceeds {params.max_rms_error_ut} µT: the "
+            f"{why}; recalibrate away from metal"
+        )
+    return rms
+
+
 def fit_hard_iron(
     samples_ut: FloatArray, params: HardIronFitParams | None = None
 ) -> HardIronCalibration:
     """Fit V and B to magnetometer samples (n, 3); raise CalibrationError on bad data."""
     params = params or HardIronFitParams()
-    m = np.asarray(samples_ut, dtype=np.float64)
-    if m.ndim != 2 or m.shape[1] != 3:
-        raise CalibrationError(f"hard-iron fit needs an (n, 3) array of readings, got {m.shape}")
-    if not np.all(np.isfinite(m)):
-        raise CalibrationError("hard-iron fit: the samples contain NaN or inf; drop them first")
-    n = m.shape[0]
-    if n < params.min_samples:
-        raise CalibrationError(
-            f"hard-iron fit needs at least {params.min_samples} samples, got {n}: "
-            "record more readings while turning the sensor through many orientations"
-        )
+    m = _checked_samples(samples_ut, params, "while turning the sensor through many orientations")
     singular = np.linalg.svd(m - m.mean(axis=0), compute_uv=False)
     if singular[0] <= 0.0 or singular[-1] / singular[0] < params.min_spread_ratio:
         raise CalibrationError(
@@ -99,27 +133,20 @@ def fit_hard_iron(
             f"{singular[-1] / max(singular[0], 1e-300):.3g} < {params.min_spread_ratio}); "
             "turn the sensor about all three axes, not only in one plane"
         )
-    X = np.column_stack([m, np.ones(n)])
-    Y = np.sum(m * m, axis=1)
-    beta, *_ = np.linalg.lstsq(X, Y, rcond=None)
-    offset = 0.5 * beta[:3]
-    field_sq = float(beta[3] + offset @ offset)
-    if field_sq <= 0.0:
-        raise CalibrationError("hard-iron fit: no sphere fits these samples (B² <= 0)")
-    field = float(np.sqrt(field_sq))
-    residuals = np.linalg.norm(m - offset, axis=1) - field
-    rms = float(np.sqrt(np.mean(residuals**2)))
-    if rms > params.max_rms_error_ut:
-        raise CalibrationError(
-            f"hard-iron fit error {rms:.3g} µT exceeds {params.max_rms_error_ut} µT: the "
-            "readings are not on one sphere (magnetic disturbance nearby, soft iron, or a "
-            "moving offset); recalibrate away from metal"
-        )
+    offset, field = _fit_centre(m, "sphere", "B")
+    rms = _rms_error(
+        m,
+        offset,
+        field,
+        params,
+        "readings are not on one sphere (magnetic disturbance nearby, soft iron, or a "
+        "moving offset)",
+    )
     return HardIronCalibration(
         offset_ut=(float(offset[0]), float(offset[1]), float(offset[2])),
         field_ut=field,
         rms_error_ut=rms,
-        n_samples=n,
+        n_samples=m.shape[0],
     )
 
 
@@ -129,26 +156,9 @@ def fit_hard_iron_planar(
     """Fit V_x, V_y and the horizontal field B_h to readings (n, 3) taken while turning on
     level ground (see the module docstring); ``field_ut`` is B_h. Raises CalibrationError."""
     params = params or HardIronFitParams()
-    m = np.asarray(samples_ut, dtype=np.float64)
-    if m.ndim != 2 or m.shape[1] != 3:
-        raise CalibrationError(f"hard-iron fit needs an (n, 3) array of readings, got {m.shape}")
-    if not np.all(np.isfinite(m)):
-        raise CalibrationError("hard-iron fit: the samples contain NaN or inf; drop them first")
-    n = m.shape[0]
-    if n < params.min_samples:
-        raise CalibrationError(
-            f"hard-iron fit needs at least {params.min_samples} samples, got {n}: "
-            "record more readings while the robot turns"
-        )
+    m = _checked_samples(samples_ut, params, "while the robot turns")
     h = m[:, :2]
-    X = np.column_stack([h, np.ones(n)])
-    Y = np.sum(h * h, axis=1)
-    beta, *_ = np.linalg.lstsq(X, Y, rcond=None)
-    offset = 0.5 * beta[:2]
-    field_sq = float(beta[2] + offset @ offset)
-    if field_sq <= 0.0:
-        raise CalibrationError("hard-iron fit: no circle fits these samples (B_h² <= 0)")
-    field = float(np.sqrt(field_sq))
+    offset, field = _fit_centre(h, "circle", "B_h")
     angles = np.sort(np.arctan2(h[:, 1] - offset[1], h[:, 0] - offset[0]))
     gaps = np.diff(np.concatenate([angles, angles[:1] + 2.0 * np.pi]))
     covered = 2.0 * np.pi - float(gaps.max())
@@ -157,19 +167,18 @@ def fit_hard_iron_planar(
             f"hard-iron fit: the readings cover {np.degrees(covered):.0f}° of a turn, "
             f"{np.degrees(params.min_turn_rad):.0f}° needed: turn the robot further"
         )
-    residuals = np.linalg.norm(h - offset, axis=1) - field
-    rms = float(np.sqrt(np.mean(residuals**2)))
-    if rms > params.max_rms_error_ut:
-        raise CalibrationError(
-            f"hard-iron fit error {rms:.3g} µT exceeds {params.max_rms_error_ut} µT: the "
-            "readings are not on one circle (magnetic disturbance nearby, uneven ground); "
-            "recalibrate away from metal"
-        )
+    rms = _rms_error(
+        h,
+        offset,
+        field,
+        params,
+        "readings are not on one circle (magnetic disturbance nearby, uneven ground)",
+    )
     return HardIronCalibration(
         offset_ut=(float(offset[0]), float(offset[1]), 0.0),
         field_ut=field,
         rms_error_ut=rms,
-        n_samples=n,
+        n_samples=m.shape[0],
     )
 
 
