@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
+import pytest
+
 from core.drivers.arcos import Command, Packet, PacketDecoder, encode_command
 from core.drivers.emulator import EmulatorConfig, P3ATDevice
 from core.maps.model import Bounds, Map, Obstacle
@@ -56,3 +61,13 @@ class VirtualPeer:
         self.send(Command.OPEN)
         if enable:
             self.send(Command.ENABLE, 1)
+
+
+def wait_for(predicate: Callable[[], bool], timeout_s: float, step_s: float = 0.005) -> float:
+    """Seconds until ``predicate()`` held (fails the test after ``timeout_s``)."""
+    start = time.monotonic()
+    while not predicate():
+        if time.monotonic() - start > timeout_s:
+            pytest.fail(f"condition not met within {timeout_s} s")
+        time.sleep(step_s)
+    return time.monotonic() - start

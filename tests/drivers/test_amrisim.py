@@ -22,7 +22,7 @@ import socket
 import struct
 import subprocess
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,6 +36,8 @@ from core.drivers.p3at_types import LinkState
 from core.robots import load_robot
 from core.types import Command, Pose2D
 from server.cli import main
+
+from .emulator_helpers import wait_for
 
 WRAPPER = os.environ.get("NFNAV_AMRISIM", "")
 if not (WRAPPER and os.path.isfile(WRAPPER) and os.access(WRAPPER, os.X_OK)):
@@ -130,16 +132,6 @@ def listening(port: int) -> bool:
             if fields[3] == "0A" and int(fields[1].rsplit(":", 1)[1], 16) == port:
                 return True
     return False
-
-
-def wait_for(predicate: Callable[[], bool], timeout_s: float, step_s: float = 0.01) -> float:
-    """Seconds until ``predicate()`` held (fails the test after ``timeout_s``)."""
-    start = time.monotonic()
-    while not predicate():
-        if time.monotonic() - start > timeout_s:
-            pytest.fail(f"condition not met within {timeout_s} s")
-        time.sleep(step_s)
-    return time.monotonic() - start
 
 
 @dataclass

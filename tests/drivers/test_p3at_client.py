@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import socket
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -25,17 +25,7 @@ from core.drivers.p3at_types import LinkState, P3ATConfig
 from core.robots import load_robot
 from core.types import Command
 
-from .emulator_helpers import device
-
-
-def wait_for(predicate: Callable[[], bool], timeout_s: float, step_s: float = 0.005) -> float:
-    """Seconds until ``predicate()`` held (fails the test after ``timeout_s``)."""
-    start = time.monotonic()
-    while not predicate():
-        if time.monotonic() - start > timeout_s:
-            pytest.fail(f"condition not met within {timeout_s} s")
-        time.sleep(step_s)
-    return time.monotonic() - start
+from .emulator_helpers import device, wait_for
 
 
 def serve(pty: bool = False, **settings: object) -> DeviceServer[P3ATDevice]:

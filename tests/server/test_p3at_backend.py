@@ -13,9 +13,8 @@ import math
 import re
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
@@ -26,10 +25,9 @@ from core.drivers.hub import HubDevice, HubEmulatorConfig
 from core.maps import AccessPoint, Goal, Map, StartPose, dumps_map
 from tests.drivers.emulator_helpers import START, room
 from tests.server.conftest import AUTH, make_client
+from tests.server.test_run import wait_for
 
 GOAL_XY_M = (1.8, 0.6)
-
-State = dict[str, Any]
 
 
 def robot_map(access_points: tuple[AccessPoint, ...] = ()) -> Map:
@@ -42,17 +40,6 @@ def robot_map(access_points: tuple[AccessPoint, ...] = ()) -> Map:
         goals=(Goal("near", *GOAL_XY_M),),
         access_points=access_points,
     )
-
-
-def poll(client: TestClient, pred: Callable[[State], bool], timeout_s: float) -> State:
-    deadline = time.monotonic() + timeout_s
-    st: State = {}
-    while time.monotonic() < deadline:
-        st = client.get("/api/state").json()
-        if pred(st):
-            return st
-        time.sleep(0.02)
-    raise AssertionError(f"condition not met in {timeout_s} s; last state {st}")
 
 
 @pytest.fixture
@@ -79,14 +66,14 @@ def test_stop_is_the_default_and_a_run_reaches_the_goal(
     tmp_path: Path, emulator: DeviceServer[P3ATDevice]
 ) -> None:
     with console(tmp_path, emulator.url) as client:
-        st = poll(client, lambda s: s["link"] is not None and s["link"]["sip_count"] > 3, 3.0)
+        st = wait_for(client, lambda s: s["link"] is not None and s["link"]["sip_count"] > 3, 3.0)
         assert st["backend"] == "p3at" and st["mode"] == "stop"
         assert st["link"]["state"] == "connected" and st["link"]["stopped"]
         assert st["link"]["robot_name"] == "nfnav-emulator"
         assert st["stop_reason"] == "stop is the default mode"
         # The console cycles on the robot's SIPs even while stopped: sonar and time move.
         t0 = st["time_s"]
-        st = poll(client, lambda s: s["time_s"] > t0 + 0.5, 2.0)
+        st = wait_for(client, lambda s: s["time_s"] > t0 + 0.5, 2.0)
         assert any(r is not None and r < 5.0 for r in st["sonar"]["ranges_m"])
         assert true_x(emulator) == pytest.approx(0.0, abs=1e-6)  # nothing moved
         with emulator.lock:
@@ -97,7 +84,7 @@ def test_stop_is_the_default_and_a_run_reaches_the_goal(
         assert session["backend"] == "p3at"
 
         assert client.post("/api/run/start", headers=AUTH).status_code == 200
-        st = poll(client, lambda s: s["run_state"] == "finished", 40.0)
+        st = wait_for(client, lambda s: s["run_state"] == "finished", 40.0)
         assert st["goal_reached"] and st["stop_reason"] == "goal reached"
         assert st["link"]["stopped"]  # the robot is latched in stop at the goal
         with emulator.lock:
@@ -115,7 +102,7 @@ def test_pulled_link_stops_the_console_and_only_the_operator_resumes(
     tmp_path: Path, emulator: DeviceServer[P3ATDevice]
 ) -> None:
     with console(tmp_path, emulator.url) as client:
-        poll(client, lambda s: s["link"]["state"] == "connected", 3.0)
+        wait_for(client, lambda s: s["link"]["state"] == "connected", 3.0)
         assert client.put("/api/mode", json={"mode": "teleop"}, headers=AUTH).status_code == 200
         driving = threading.Event()
 
@@ -130,10 +117,10 @@ def test_pulled_link_stops_the_console_and_only_the_operator_resumes(
         keys = threading.Thread(target=hold_forward, daemon=True)
         keys.start()
         try:
-            poll(client, lambda s: s["speed_mps"] > 0.2, 5.0)
+            wait_for(client, lambda s: s["speed_mps"] > 0.2, 5.0)
             pulled = time.monotonic()
             emulator.drop_client()
-            st = poll(client, lambda s: s["mode"] == "stop", 2.0)
+            st = wait_for(client, lambda s: s["mode"] == "stop", 2.0)
             stopped_after_s = time.monotonic() - pulled
         finally:
             driving.clear()
@@ -141,7 +128,7 @@ def test_pulled_link_stops_the_console_and_only_the_operator_resumes(
         assert stopped_after_s < 0.5 + 0.3  # the driver's 500 ms, plus one state poll
         assert "link lost" in st["stop_reason"] or "no SIP" in st["stop_reason"]
         # The client reconnects by itself, but the robot stays stopped ...
-        st = poll(client, lambda s: s["link"]["state"] == "connected", 5.0)
+        st = wait_for(client, lambda s: s["link"]["state"] == "connected", 5.0)
         assert st["link"]["reconnects"] >= 1 and st["link"]["stopped"] and st["mode"] == "stop"
         r = client.post(
             "/api/teleop", json={"speed_mps": 0.25, "turn_rate_radps": 0.0}, headers=AUTH
@@ -168,9 +155,9 @@ def test_e_stop_reaches_the_robot_at_once(
     tmp_path: Path, emulator: DeviceServer[P3ATDevice]
 ) -> None:
     with console(tmp_path, emulator.url) as client:
-        poll(client, lambda s: s["link"]["state"] == "connected", 3.0)
+        wait_for(client, lambda s: s["link"]["state"] == "connected", 3.0)
         assert client.post("/api/run/start", headers=AUTH).status_code == 200
-        poll(client, lambda s: s["speed_mps"] > 0.1, 5.0)
+        wait_for(client, lambda s: s["speed_mps"] > 0.1, 5.0)
         issued = time.monotonic()
         r = client.post("/api/run/estop")  # no token, no lease: anyone may
         assert r.status_code == 200
@@ -203,7 +190,7 @@ def test_simulator_only_requests_are_refused_with_a_reason(
             headers=AUTH,
         )
         assert r.status_code == 200
-        st = poll(client, lambda s: abs(s["pose_true"]["x_m"] - 1.0) < 1e-4, 2.0)
+        st = wait_for(client, lambda s: abs(s["pose_true"]["x_m"] - 1.0) < 1e-4, 2.0)
         assert st["pose_true"]["y_m"] == pytest.approx(-2.0, abs=1e-4)
         assert st["pose_true"]["heading_rad"] == pytest.approx(math.pi / 2, abs=1e-4)
 
@@ -231,10 +218,10 @@ def test_hub_feeds_the_localiser_and_the_navigator_drives_on_it(tmp_path: Path) 
             access_points=aps,
         ) as client,
     ):
-        st = poll(client, lambda s: s["pose_est"] is not None and s["attitude_est"], 5.0)
+        st = wait_for(client, lambda s: s["pose_est"] is not None and s["attitude_est"], 5.0)
         assert st["link"]["hub"]["state"] == "connected"
         assert client.post("/api/run/start", headers=AUTH).status_code == 200
-        st = poll(client, lambda s: s["run_state"] == "finished", 40.0)
+        st = wait_for(client, lambda s: s["run_state"] == "finished", 40.0)
         with lock:
             true = dev.true_pose
         est = st["pose_est"]
@@ -249,13 +236,13 @@ def test_a_silent_robot_stops_the_run_and_the_console_says_so(
     tmp_path: Path, emulator: DeviceServer[P3ATDevice]
 ) -> None:
     with console(tmp_path, emulator.url) as client:
-        poll(client, lambda s: s["link"]["state"] == "connected", 3.0)
+        wait_for(client, lambda s: s["link"]["state"] == "connected", 3.0)
         assert client.post("/api/run/start", headers=AUTH).status_code == 200
-        poll(client, lambda s: s["speed_mps"] > 0.1, 5.0)
+        wait_for(client, lambda s: s["speed_mps"] > 0.1, 5.0)
         with emulator.lock:
             emulator.device.faults.silent = True  # SIPs stop; commands are still obeyed
         went_silent = time.monotonic()
-        st = poll(client, lambda s: s["mode"] == "stop", 2.0)
+        st = wait_for(client, lambda s: s["mode"] == "stop", 2.0)
         assert time.monotonic() - went_silent < 0.5 + 0.35  # 500 ms, a tick, one poll
         assert "no SIP" in st["stop_reason"] and st["run_state"] == "paused"
         # The driver's E_STOP reached the robot, which still listens.
