@@ -157,18 +157,16 @@ class BBFHNavigator(NavigatorShell):
             return Command.stop()
         if self._locked_mode is not None:
             return self._locked_step(forces, gx, gy, pose)
-        if not obs.in_control:
-            self.escape.suspend()
-        else:
-            self.escape.update(
-                obs.time_s,
-                pose.x_m,
-                pose.y_m,
-                dist,
-                forces,
-                abs(self._command.speed_mps) > 1e-3,
-                planning=self.planner.active,
-            )
+        self.escape.update(
+            obs.time_s,
+            pose.x_m,
+            pose.y_m,
+            dist,
+            forces,
+            abs(self._command.speed_mps) > 1e-3,
+            planning=self.planner.active,
+            in_control=obs.in_control,
+        )
         tx, ty = self._target(obs.time_s, (pose.x_m, pose.y_m), (gx, gy), dist)
         bearing = math.atan2(ty - pose.y_m, tx - pose.x_m)
         herr = wrap_deg(math.degrees(pose.heading_rad - bearing))

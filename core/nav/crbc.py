@@ -185,12 +185,15 @@ class CRBCNavigator(NavigatorShell):
         bearing = math.atan2(gy - pose.y_m, gx - pose.x_m)
         herr = wrap_deg(math.degrees(pose.heading_rad - bearing))
         self._heading_error_deg = herr
-        if not obs.in_control:
-            self.escape.suspend()
-        else:
-            self.escape.update(
-                obs.time_s, pose.x_m, pose.y_m, dist, forces, abs(self._command.speed_mps) > 1e-3
-            )
+        self.escape.update(
+            obs.time_s,
+            pose.x_m,
+            pose.y_m,
+            dist,
+            forces,
+            abs(self._command.speed_mps) > 1e-3,
+            in_control=obs.in_control,
+        )
         mode, self._arbiter_raw = self.behaviours.arbitrate(forces, herr, p.arbiter_decision)
         locked = self.escape.locked_wall_side
         if locked and mode != OBSTACLE_AVOIDANCE:

@@ -76,14 +76,20 @@ class EscapeMonitor:
         forces: SectorForces,
         commanded_motion: bool,
         planning: bool = False,
+        in_control: bool = True,
     ) -> None:
         """Advance the state machine by one step.
 
         ``planning``: a planned detour is being followed, which may lead away from the goal
-        for a while, so lack of progress is not a trap then.
+        for a while, so lack of progress is not a trap then. ``in_control`` False: someone
+        else drives (:attr:`core.types.Observation.in_control`), so the monitor
+        suspends (:meth:`suspend`) instead.
         """
         p = self.params
         if not p.enabled:
+            return
+        if not in_control:
+            self.suspend()
             return
         self._positions.append((x_m, y_m))
         if goal_distance_m < self._best_distance_m - p.progress_min_m or not math.isfinite(
