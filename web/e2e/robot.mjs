@@ -77,6 +77,17 @@ async function main() {
       const before = errors.length;
       emulator.kill("SIGKILL"); // the robot's end of the link is gone
       await op.locator("#status-stop", { hasText: /link lost|no SIP/ }).waitFor({ timeout: 3000 });
+      // The key is still held, but the page has seen the session leave teleop: it stops
+      // sending (one command may have been in flight when the state arrived).
+      await sleep(150);
+      let sent = 0;
+      const count = (r) => {
+        if (r.url().endsWith("/api/teleop")) sent++;
+      };
+      op.on("request", count);
+      await sleep(600);
+      op.off("request", count);
+      check(sent === 0, `${sent} teleop commands sent after the session left teleop`);
       await op.keyboard.up("w");
       const s = await state();
       check(s.mode === "stop", `mode is ${s.mode} after the link was lost`);
