@@ -15,6 +15,10 @@ the P3-AT's size (circumscribed radius 0.40 m):
 Geometry here is independent of ``core.maps`` on purpose: the files are checked against the
 format itself; when the loader ``core.maps.load_map_json`` exists, it must agree.
 Coordinates are world metres (x east, y north); headings in the files are degrees.
+
+These rules are for the original worlds (``BUILTIN``) only. ``maps/<name>_doors.json`` are
+the same worlds with real-building doors (0.9-1.0 m), which break the 2 m rule on purpose;
+tests/test_door_worlds.py checks them. Every ``maps/*.json`` must be one or the other.
 """
 
 from __future__ import annotations
@@ -61,6 +65,7 @@ PASSAGES_M: dict[str, tuple[float, float | None]] = {
     "autolab16": (1.8, 2.1),
 }
 BUILTIN = sorted(PASSAGES_M)
+DOOR_SUFFIX = "_doors"  # maps/<builtin>_doors.json: tests/test_door_worlds.py
 
 TOP_KEYS = {
     "format", "version", "name", "description", "source", "robot", "bounds",
@@ -373,7 +378,15 @@ def test_the_builtin_worlds_are_all_there() -> None:
     assert not missing, f"maps/ lacks {sorted(missing)}"
 
 
-@pytest.mark.parametrize("name", all_map_names())
+def test_every_map_file_is_a_builtin_world_or_its_door_version() -> None:
+    # Nothing in maps/ goes unchecked: the originals here, the door versions in
+    # tests/test_door_worlds.py.
+    doors = {f"{name}{DOOR_SUFFIX}" for name in BUILTIN}
+    unknown = set(all_map_names()) - set(BUILTIN) - doors
+    assert not unknown, f"maps/ holds {sorted(unknown)}: neither a built-in world nor *_doors"
+
+
+@pytest.mark.parametrize("name", BUILTIN)
 def test_map_follows_the_format(name: str) -> None:
     doc = load_doc(name)
     assert structure_problems(doc) == []
@@ -382,7 +395,7 @@ def test_map_follows_the_format(name: str) -> None:
         assert "fig" in doc["source"], "built-in worlds cite the thesis figure they recreate"
 
 
-@pytest.mark.parametrize("name", all_map_names())
+@pytest.mark.parametrize("name", BUILTIN)
 def test_starts_and_goals_are_inside_and_clear(name: str) -> None:
     doc = load_doc(name)
     b = doc["bounds"]
@@ -392,7 +405,7 @@ def test_starts_and_goals_are_inside_and_clear(name: str) -> None:
         assert room >= CLEARANCE_M, f"{p['name']} is only {room:.2f} m from an obstacle"
 
 
-@pytest.mark.parametrize("name", all_map_names())
+@pytest.mark.parametrize("name", BUILTIN)
 def test_every_scenario_is_reachable_by_the_robot(name: str) -> None:
     doc = load_doc(name)
     min_passage_m = PASSAGES_M.get(name, (2 * ROBOT_RADIUS_M + 0.1, None))[0]
@@ -417,7 +430,7 @@ def test_tight_worlds_offer_no_wide_route(name: str) -> None:
         )
 
 
-@pytest.mark.parametrize("name", all_map_names())
+@pytest.mark.parametrize("name", BUILTIN)
 def test_starts_face_roughly_toward_their_goals(name: str) -> None:
     for start, goal in scenarios(load_doc(name)):
         bearing_deg = math.degrees(math.atan2(goal["y"] - start["y"], goal["x"] - start["x"]))
@@ -543,11 +556,16 @@ def _loader() -> Callable[[Path], Any] | None:
     return None
 
 
-@pytest.mark.parametrize("name", all_map_names())
+@pytest.mark.parametrize("name", BUILTIN)
 def test_the_loader_reads_each_world_as_written(name: str) -> None:
     load = _loader()
     if load is None:
         pytest.skip("core.maps.load_map_json is not available yet")
+    check_loader_agrees(name, load)
+
+
+def check_loader_agrees(name: str, load: Callable[[Path], Any]) -> None:
+    """The loaded map holds exactly what ``maps/<name>.json`` says."""
     doc, m = load_doc(name), load(MAPS_DIR / f"{name}.json")
     assert m.name == doc["name"] and m.robot == doc["robot"]
     assert m.boundary_walls == doc["boundary_walls"]
