@@ -2,10 +2,10 @@
 
 ``ControlLoop`` owns nothing but the wiring: a simulator (the only backend so far), a
 navigator, the goal and, optionally, an :class:`OnboardLocalisation` (simulated sensors feeding
-a localiser). Each :meth:`ControlLoop.cycle` reads the newest sonar scan and pose, asks the
-navigator for a command (or takes an override: teleop, stop), sends it for one control period
-and returns what happened as a :class:`Cycle`. Episodes, benchmarks and the server all run this
-same cycle; none of them re-implements it.
+a localiser). Each :meth:`ControlLoop.cycle` reads the newest sonar scan (and laser scan, when
+the simulator runs a laser) and pose, asks the navigator for a command (or takes an override:
+teleop, stop), sends it for one control period and returns what happened as a :class:`Cycle`.
+Episodes, benchmarks and the server all run this same cycle; none of them re-implements it.
 
 Pose source: without a localisation the navigator sees the simulator's true pose. With one, the
 navigator sees the localiser's estimate (``Observation.pose``) and the true pose is kept apart in
@@ -250,7 +250,9 @@ class ControlLoop:
         return self.localisation.estimate if self.localisation is not None else None
 
     def observe(self) -> Observation:
+        """The newest sonar scan, laser scan (when the simulator runs one) and pose."""
         scan = self.sim.sense()
+        laser = self.sim.sense_laser()
         estimate = self.estimate
         return Observation(
             time_s=self.sim.time_s,
@@ -260,6 +262,10 @@ class ControlLoop:
             goal_xy_m=self.goal_xy_m,
             speed_mps=self.sim.speed_mps,
             turn_rate_radps=self.sim.turn_rate_radps,
+            laser_ranges_m=None if laser is None else laser.ranges_m,
+            laser_angles_rad=None if laser is None else laser.angles_rad,
+            laser_origin_m=(0.0, 0.0) if laser is None else (laser.mount_x_m, laser.mount_y_m),
+            laser_max_range_m=0.0 if laser is None else laser.max_range_m,
         )
 
     def act(self, command: Command) -> None:

@@ -66,7 +66,16 @@ class Observation:
     previous observation (partial sweeps: only fresh readings update the grid). A range at or
     beyond the sonar's maximum means "no echo". ``in_control`` is False while something
     else drives (teleop, the stop mode): the navigator's commands were not sent, so a robot
-    standing still is not a trap.
+    standing still is not a trap. ``following_path`` is True while a planning layer
+    (:mod:`core.plan`) has put a carrot point of its path in ``goal_xy_m``: the goal then
+    moves with the robot, so "no progress toward the goal" says nothing about a trap.
+
+    A laser range finder, when the robot has one and it runs, fills ``laser_ranges_m[k]``
+    (from the laser's mount, one scan per observation, all fresh) along
+    ``laser_angles_rad[k]`` (robot frame: 0 = forward, counter-clockwise positive, the
+    mount's heading included; the P3-AT's laser faces forward so these are also the angles
+    about its axis). The mount sits at ``laser_origin_m`` in the robot frame; a range at or
+    beyond ``laser_max_range_m`` means "no echo". Without a laser the arrays are None.
     """
 
     time_s: float
@@ -78,3 +87,9 @@ class Observation:
     turn_rate_radps: float = 0.0
     extras: dict[str, object] = field(default_factory=dict)
     in_control: bool = True
+    following_path: bool = False
+    plan_clear: bool = False
+    laser_ranges_m: FloatArray | None = None
+    laser_angles_rad: FloatArray | None = None
+    laser_origin_m: tuple[float, float] = (0.0, 0.0)
+    laser_max_range_m: float = 0.0

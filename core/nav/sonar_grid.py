@@ -7,8 +7,16 @@ readings (1 = no filter), clear the cells along its beam (when the grid's
 ``clear_decrement`` > 0) and increment the cell at the echo when the range lies in
 [sonar minimum range, ``max_update_range_m``] (thesis 3.3.2, eqs 3.11-3.13).
 
-Frames: sonar mounts are in the robot frame (x forward, y left); beams and echoes are
-turned into the world frame with the observation's pose.
+Laser: when the observation carries a laser scan (``Observation.laser_ranges_m``), its
+beams go through the same :meth:`CertaintyGrid.sweep` after the sonar's, unfiltered (one
+scan per observation, every beam fresh): each clears its cells up to ``clear_margin_m``
+short of the echo, and only a real echo (a range below ``laser_max_range_m``) within
+``max_update_range_m`` increments its cell. A beam at the laser's maximum range ("no
+echo") is swept with an infinite range, so it clears up to ``max_update_range_m`` and
+increments nothing. Without a laser scan the update is the sonar's alone, unchanged.
+
+Frames: sonar and laser mounts are in the robot frame (x forward, y left); beams and echoes
+are turned into the world frame with the observation's pose.
 """
 
 from __future__ import annotations
@@ -115,13 +123,39 @@ class SonarGridUpdater:
         ranges = self.ring.checked_ranges(observation)
         fresh = np.asarray(observation.sonar_fresh, dtype=bool)
         idx = np.flatnonzero(fresh & np.isfinite(ranges))
-        self.hits = 0
-        if idx.size == 0:
-            return 0
-        r = self._median(idx, ranges[idx])
-        ox, oy, cb, sb = self.ring.beams(pose, idx)
-        self.hits = self.grid.sweep(ox, oy, cb, sb, r, self.ring.min_range_m)
+        hits = 0
+        if idx.size > 0:
+            r = self._median(idx, ranges[idx])
+            ox, oy, cb, sb = self.ring.beams(pose, idx)
+            hits = self.grid.sweep(ox, oy, cb, sb, r, self.ring.min_range_m)
+        self.hits = hits + self._sweep_laser(observation)
         return self.hits
+
+    def _sweep_laser(self, observation: Observation) -> int:
+        """The observation's laser scan into the grid (module docstring); cells incremented."""
+        if observation.laser_ranges_m is None or observation.laser_angles_rad is None:
+            return 0
+        ranges = np.asarray(observation.laser_ranges_m, dtype=np.float64)
+        angles = np.asarray(observation.laser_angles_rad, dtype=np.float64)
+        if ranges.shape != angles.shape or ranges.ndim != 1:
+            raise ValueError(
+                f"observation has {ranges.size} laser ranges but {angles.size} beam angles"
+            )
+        ok = np.isfinite(ranges) & np.isfinite(angles)
+        if not ok.all():
+            ranges, angles = ranges[ok], angles[ok]
+        if ranges.size == 0:
+            return 0
+        max_range = observation.laser_max_range_m
+        if max_range > 0.0:
+            ranges = np.where(ranges >= max_range, np.inf, ranges)
+        pose = observation.pose
+        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
+        mx, my = observation.laser_origin_m
+        ox = np.full(ranges.size, pose.x_m + c * mx - s * my)
+        oy = np.full(ranges.size, pose.y_m + s * mx + c * my)
+        beam = pose.heading_rad + angles
+        return self.grid.sweep(ox, oy, np.cos(beam), np.sin(beam), ranges, 0.0)
 
     def _median(self, idx: npt.NDArray[np.intp], fresh_ranges: FloatArray) -> FloatArray:
         """Running median per sonar; readings pass unfiltered until its window is full."""

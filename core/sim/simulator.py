@@ -28,6 +28,16 @@ the substep in which it is due; ``sense()`` returns the latest reading of every 
 marks fresh only those fired since the previous call. ``reset`` takes a full sweep so the
 first scan is complete (all fresh), and re-seeds the noise: a reset simulator replays a
 fresh one exactly.
+
+Laser (``SimConfig.sensors`` ``"laser"`` or ``"sonar+laser"``, robot with a
+:class:`~core.robots.LaserSpec`; :mod:`core.sim.laser`): ``sense_laser()`` casts one full
+scan at the current pose each call, so the loop gets one scan per control cycle (the
+LMS200 itself scans at 75 Hz; the navigator would only see the newest scan anyway). Its
+noise comes from its own generator, seeded from ``SimConfig.seed`` and re-seeded by
+``reset``, so adding the laser leaves the sonar's noise stream as it was. ``reset`` takes a
+scan so a snapshot always has one to show. With ``"laser"`` alone the sonar is off:
+``sense()`` still returns one range per disc (the navigators expect them) but all at the
+sonar's maximum range and none fresh, so nothing is learned from them.
 """
 
 from __future__ import annotations
@@ -40,8 +50,16 @@ import pymunk
 from core.maps.model import Map
 from core.robots import RobotSpec
 from core.sim.clearance import ClearanceProbe
-from core.sim.config import PhysicsTuning, SimConfig, SimSnapshot, SonarScan
+from core.sim.config import (
+    LaserScan,
+    LaserSnapshot,
+    PhysicsTuning,
+    SimConfig,
+    SimSnapshot,
+    SonarScan,
+)
 from core.sim.drive import DriveModel
+from core.sim.laser import LaserRig, laser_readings
 from core.sim.noise import apply_noise
 from core.sim.sonar import SonarRig, firing_groups
 from core.sim.world import (
@@ -53,9 +71,11 @@ from core.sim.world import (
 )
 from core.types import BoolArray, Command, FloatArray, Pose2D, wrap_angle
 
-__all__ = ["PhysicsTuning", "SimConfig", "SimSnapshot", "Simulator", "SonarScan"]
+__all__ = ["LaserScan", "PhysicsTuning", "SimConfig", "SimSnapshot", "Simulator", "SonarScan"]
 
 _TIME_EPS_S = 1e-9
+# Appended to the seed for the laser's own noise stream (any constant: it names the stream).
+_LASER_STREAM = 0x1A5E
 
 
 class Simulator:
@@ -70,6 +90,12 @@ class Simulator:
         *,
         tuning: PhysicsTuning = PhysicsTuning(),  # noqa: B008 - frozen as well
     ) -> None:
+        if config.has_laser and robot.laser is None:
+            raise ValueError(
+                f"SimConfig(sensors={config.sensors!r}) needs a laser, but robot "
+                f'{robot.name!r} has none: give its JSON a "laser" object or use '
+                "sensors='sonar'"
+            )
         self._spec = robot
         self._config = config
         self._tuning = tuning
@@ -95,6 +121,11 @@ class Simulator:
         self._make_robot()
         self._drive = DriveModel(robot)
         self._rig = SonarRig(space, robot, config.rays_per_beam)
+        self._sonar_on = config.has_sonar
+        self._laser: LaserRig | None = None
+        if config.has_laser and robot.laser is not None:
+            self._laser = LaserRig(space, robot.laser, robot.body_offset_m)
+        self._last_laser: tuple[LaserScan, Pose2D] | None = None
         self._want_incidence = config.noise.specular_max_incidence_rad is not None
         self._groups = firing_groups(robot)
         count = len(robot.sonars)
@@ -156,8 +187,16 @@ class Simulator:
         self._next_firing = 1
         self._group_cursor = [0] * len(self._groups)
         self._pending.clear()
-        self._measure_all()
-        self._fresh[:] = True
+        if self._sonar_on:
+            self._measure_all()
+            self._fresh[:] = True
+        else:
+            self._ranges[:] = self._spec.sonar_max_range_m
+            self._fresh[:] = False
+        self._laser_rng = np.random.default_rng([self._config.seed, _LASER_STREAM])
+        self._last_laser = None
+        if self._laser is not None:
+            self.sense_laser()
 
     # -- contacts -----------------------------------------------------------------------
 
@@ -192,7 +231,7 @@ class Simulator:
         drive = self._drive
         drive.set_command(command)
         body, control, space = self._body, self._control, self._space
-        firing = self._config.firing_order
+        firing = self._config.firing_order and self._sonar_on
         for _ in range(substeps):
             drive.advance(dt)
             heading = body.angle
@@ -207,7 +246,12 @@ class Simulator:
                 self._fire_due()
 
     def sense(self) -> SonarScan:
-        """Sonar readings now (noise applied); see the module docstring for freshness."""
+        """Sonar readings now (noise applied); see the module docstring for freshness.
+
+        With the sonar off (``sensors="laser"``): every disc at maximum range, none fresh.
+        """
+        if not self._sonar_on:
+            return SonarScan(self.time_s, self._ranges.copy(), np.zeros_like(self._fresh))
         if self._config.firing_order:
             self._resolve_firings()
         else:
@@ -216,6 +260,25 @@ class Simulator:
         scan = SonarScan(self.time_s, self._ranges.copy(), self._fresh.copy())
         if self._config.firing_order:
             self._fresh[:] = False
+        return scan
+
+    def sense_laser(self) -> LaserScan | None:
+        """One laser scan at the current pose (noise applied), or None without a laser."""
+        rig = self._laser
+        if rig is None:
+            return None
+        spec = rig.spec
+        x, y = self._body.position
+        true_m, echo = rig.measure(x, y, self._body.angle)
+        scan = LaserScan(
+            time_s=self.time_s,
+            ranges_m=laser_readings(true_m, echo, spec, self._laser_rng),
+            angles_rad=rig.angles_rad.copy(),
+            mount_x_m=spec.x_m,
+            mount_y_m=spec.y_m,
+            max_range_m=spec.max_range_m,
+        )
+        self._last_laser = (scan, self.pose)
         return scan
 
     def set_map(self, world_map: Map) -> None:
@@ -333,6 +396,24 @@ class Simulator:
             sonar_headings_rad=headings,
             collisions=self._collisions,
             in_contact=self.in_contact,
+            laser=self._laser_snapshot(),
+        )
+
+    def _laser_snapshot(self) -> LaserSnapshot | None:
+        """The latest scan in the world frame, placed with the pose it was taken at."""
+        if self._last_laser is None or self._laser is None:
+            return None
+        scan, pose = self._last_laser
+        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
+        mx, my = scan.mount_x_m, scan.mount_y_m
+        angles = np.mod(pose.heading_rad + scan.angles_rad + math.pi, 2.0 * math.pi) - math.pi
+        return LaserSnapshot(
+            time_s=scan.time_s,
+            ranges_m=tuple(scan.ranges_m.tolist()),
+            angles_rad=tuple(angles.tolist()),
+            origin_xy_m=(pose.x_m + c * mx - s * my, pose.y_m + s * mx + c * my),
+            heading_rad=wrap_angle(pose.heading_rad + self._laser.spec.heading_rad),
+            max_range_m=scan.max_range_m,
         )
 
     # -- sonar internals ----------------------------------------------------------------

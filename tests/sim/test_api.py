@@ -35,6 +35,7 @@ def test_value_types_have_the_agreed_fields() -> None:
         "firing_order",
         "firing_period_s",
         "seed",
+        "sensors",
     ]
     assert names(SonarScan) == ["time_s", "ranges_m", "fresh"]
     assert names(SimSnapshot) == [
@@ -49,6 +50,7 @@ def test_value_types_have_the_agreed_fields() -> None:
         "sonar_headings_rad",
         "collisions",
         "in_contact",
+        "laser",
     ]
     assert SimConfig() == SimConfig(0.02, 3, SonarNoise(), False, 0.04, 0)
 
