@@ -138,7 +138,7 @@ def barn_table(
     """Per world and controller: our rates and mean score beside the published DWA's."""
     by_key: dict[tuple[str, str], list[EpisodeResult]] = {}
     for r in results:
-        by_key.setdefault((r.map, r.controller), []).append(r)
+        by_key.setdefault((r.map, r.label), []).append(r)
     rows: list[dict[str, object]] = []
     for w in worlds:
         for (name, controller), rs in sorted(by_key.items()):

@@ -23,7 +23,11 @@ Metrics (JSON keys of ``nfnav run --json``):
   the option);
 - ``spl``: success weighted by path length, ``success * L / max(path, L)`` with ``L`` the
   reference (shortest) path length; ``null`` unless the caller supplies ``L``;
-- ``barn_score``: BARN's per-run score (:mod:`core.bench.barn`), only in BARN runs.
+- ``barn_score``: BARN's per-run score (:mod:`core.bench.barn`), only in BARN runs;
+- ``planner`` (``none`` / ``grid`` / ``map``), ``replans`` (plans made, 0 without a
+  planner), ``plan_length_m`` (the length of the last plan, ``null`` without one),
+  ``recoveries`` and ``plan_status`` (the planner's last state and, when it gave up, why:
+  ``plan_reason``).
 
 ``end_within_m`` and ``end_on_collision`` (for protocols such as BARN's) end the episode as
 soon as the true distance to the goal is within that radius (a success, whatever the
@@ -103,6 +107,20 @@ class EpisodeResult:
     min_clearance_m: float = math.inf
     spl: float | None = None
     barn_score: float | None = None
+    planner: str = "none"
+    replans: int = 0
+    plan_length_m: float | None = None
+    recoveries: int = 0
+    plan_status: str = ""
+    plan_reason: str = ""
+    sensors: str = "sonar"
+
+    @property
+    def label(self) -> str:
+        """The controller, with ``+planner`` under a planner (``bbfh+map``) and ``/sensors``
+        beyond the sonar (``bbfh+grid/laser``): the summaries' and tables' group."""
+        name = self.controller if self.planner == "none" else f"{self.controller}+{self.planner}"
+        return name if self.sensors == "sonar" else f"{name}/{self.sensors}"
 
     def to_json(self) -> dict[str, object]:
         out: dict[str, object] = {
@@ -130,6 +148,13 @@ class EpisodeResult:
                 round(self.min_clearance_m, 4) if math.isfinite(self.min_clearance_m) else None
             ),
             "spl": None if self.spl is None else round(self.spl, 4),
+            "planner": self.planner,
+            "replans": self.replans,
+            "plan_length_m": None if self.plan_length_m is None else round(self.plan_length_m, 3),
+            "recoveries": self.recoveries,
+            "plan_status": self.plan_status,
+            "plan_reason": self.plan_reason,
+            "sensors": self.sensors,
         }
         if self.barn_score is not None:
             out["barn_score"] = round(self.barn_score, 4)
@@ -249,6 +274,9 @@ def run_episode(
     explain = navigator.explain()
     escape = explain.get("escape")
     escapes = int(escape.get("count", 0)) if isinstance(escape, dict) else 0
+    plan = explain.get("plan")
+    plan = plan if isinstance(plan, dict) else {}
+    plan_length = plan.get("plan_length_m")
     return EpisodeResult(
         success=bool((ended_within or navigator.goal_reached) and final <= cfg.success_radius_m),
         collisions=sim.collisions,
@@ -275,4 +303,10 @@ def run_episode(
         pose_rmse_m=math.sqrt(sq_pos / max(n_cycles, 1)),
         heading_rmse_deg=math.degrees(math.sqrt(sq_heading / max(n_cycles, 1))),
         min_clearance_m=min_clear,
+        planner=str(plan.get("planner", "none")),
+        replans=int(plan.get("replans", 0)),
+        plan_length_m=float(plan_length) if isinstance(plan_length, int | float) else None,
+        recoveries=int(plan.get("recoveries", 0)),
+        plan_status=str(plan.get("status", "")),
+        plan_reason=str(plan.get("reason", "")),
     )

@@ -55,8 +55,12 @@ def groups(results: Sequence[EpisodeResult]) -> dict[tuple[str, str], list[Episo
     return dict(sorted(out.items())) if len(out) > 1 else {}
 
 
-def run_key(r: EpisodeResult) -> tuple[str, str, str, str, str, int]:
-    return (r.map, r.start, r.goal, r.robot, r.noise, r.seed)
+RunKey = tuple[str, str, str, str, str, int, str, str]
+
+
+def run_key(r: EpisodeResult) -> RunKey:
+    """The run a controller is paired on: same scenario, robot, noise, seed and planner."""
+    return (r.map, r.start, r.goal, r.robot, r.noise, r.seed, r.planner, r.sensors)
 
 
 def steering_section(
@@ -67,8 +71,8 @@ def steering_section(
     if not ref:
         return []
     rows: list[list[object]] = []
-    for name in sorted({r.controller for r in results} - {reference}):
-        mine = [r for r in results if r.controller == name and run_key(r) in ref]
+    for name in sorted({r.label for r in results if r.controller != reference}):
+        mine = [r for r in results if r.label == name and run_key(r) in ref]
         both_ok = [r for r in mine if r.success and ref[run_key(r)].success]
         rows.append(
             [
@@ -83,7 +87,7 @@ def steering_section(
         f"### Steering variation relative to {reference} on the same runs ({title})",
         "",
         "Sum of the controller's steering variation over the sum of "
-        f"{reference}'s on the same (map, start, goal, robot, noise, seed).",
+        f"{reference}'s on the same (map, start, goal, robot, noise, seed, planner).",
         "",
         *table(
             ["controller", "paired runs", "ratio", "both reached", "ratio (both reached)"], rows
@@ -92,8 +96,6 @@ def steering_section(
     ]
 
 
-def _ratio(
-    mine: Sequence[EpisodeResult], ref: dict[tuple[str, str, str, str, str, int], EpisodeResult]
-) -> float | None:
+def _ratio(mine: Sequence[EpisodeResult], ref: dict[RunKey, EpisodeResult]) -> float | None:
     den = sum(ref[run_key(r)].steer_variation_rad for r in mine)
     return sum(r.steer_variation_rad for r in mine) / den if den > 0 else None

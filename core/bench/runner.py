@@ -20,14 +20,16 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import cast
 
 from core.bench.barn import BARN_PROTOCOL, BarnWorld, barn_score
 from core.bench.episode import EpisodeConfig, EpisodeResult, run_episode
 from core.maps import Goal, Map, StartPose
 from core.nav.astar import reference_path
-from core.nav.registry import make_navigator
+from core.plan.factory import make_controller
 from core.robots import load_robot
 from core.sim import SimConfig, parse_noise
+from core.sim.config import SensorSet
 
 
 @dataclass(frozen=True, slots=True)
@@ -44,6 +46,8 @@ class Job:
     reference_m: float | None = None
     optimal_time_s: float | None = None
     clearance_every: int = 5
+    planner: str = "none"
+    sensors: str = "sonar"
 
 
 def make_jobs(
@@ -53,17 +57,29 @@ def make_jobs(
     noises: Sequence[str],
     seeds: int,
     max_time_s: float,
+    planners: Sequence[str] = ("none",),
 ) -> list[Job]:
     jobs = []
     for m in maps:
         for start, goal in m.scenario_pairs():
             for robot in robots:
                 for controller in controllers:
-                    for noise in noises:
-                        for seed in range(seeds):
-                            jobs.append(
-                                Job(m, start, goal, robot, controller, noise, seed, max_time_s)
-                            )
+                    for planner in planners:
+                        for noise in noises:
+                            for seed in range(seeds):
+                                jobs.append(
+                                    Job(
+                                        m,
+                                        start,
+                                        goal,
+                                        robot,
+                                        controller,
+                                        noise,
+                                        seed,
+                                        max_time_s,
+                                        planner=planner,
+                                    )
+                                )
     return jobs
 
 
@@ -73,6 +89,7 @@ def make_barn_jobs(
     controllers: Sequence[str],
     noises: Sequence[str],
     seeds: int,
+    planners: Sequence[str] = ("none",),
 ) -> list[Job]:
     """BARN's protocol on every world: 100 s, success within 1 m, the first contact ends it."""
     jobs = []
@@ -80,22 +97,24 @@ def make_barn_jobs(
         m = w.world_map
         for robot in robots:
             for controller in controllers:
-                for noise in noises:
-                    for seed in range(seeds):
-                        jobs.append(
-                            Job(
-                                m,
-                                m.starts[0],
-                                m.goals[0],
-                                robot,
-                                controller,
-                                noise,
-                                seed,
-                                BARN_PROTOCOL.max_time_s,
-                                config=BARN_PROTOCOL,
-                                optimal_time_s=w.optimal_time_s,
+                for planner in planners:
+                    for noise in noises:
+                        for seed in range(seeds):
+                            jobs.append(
+                                Job(
+                                    m,
+                                    m.starts[0],
+                                    m.goals[0],
+                                    robot,
+                                    controller,
+                                    noise,
+                                    seed,
+                                    BARN_PROTOCOL.max_time_s,
+                                    config=BARN_PROTOCOL,
+                                    optimal_time_s=w.optimal_time_s,
+                                    planner=planner,
+                                )
                             )
-                        )
     return jobs
 
 
@@ -130,8 +149,10 @@ def attach_references(jobs: Sequence[Job]) -> list[Job]:
 
 def run_job(job: Job) -> EpisodeResult:
     robot = load_robot(job.robot)
-    nav = make_navigator(job.controller, robot)
-    sim_cfg = SimConfig(noise=parse_noise(job.noise), seed=job.seed)
+    nav = make_controller(job.controller, robot, job.planner)
+    sim_cfg = SimConfig(
+        noise=parse_noise(job.noise), seed=job.seed, sensors=cast(SensorSet, job.sensors)
+    )
     res = run_episode(
         job.world_map,
         robot,
@@ -145,6 +166,7 @@ def run_job(job: Job) -> EpisodeResult:
         ),
         noise_label=job.noise,
     ).with_reference(job.reference_m)
+    res = replace(res, sensors=job.sensors)
     if job.optimal_time_s is not None:
         res = replace(res, barn_score=barn_score(res.success, res.time_s, job.optimal_time_s))
     return res
@@ -182,10 +204,10 @@ def run_jobs(
 
 
 def summarise(results: Iterable[EpisodeResult]) -> dict[str, object]:
-    """Per controller (and overall): rates and means over the runs."""
+    """Per controller (``bbfh``, or ``bbfh+map`` under a planner): rates and means."""
     groups: dict[str, list[EpisodeResult]] = {}
     for r in results:
-        groups.setdefault(r.controller, []).append(r)
+        groups.setdefault(r.label, []).append(r)
     out: dict[str, object] = {}
     for name, rs in sorted(groups.items()):
         ok = [r for r in rs if r.success]
@@ -227,13 +249,19 @@ def _mean(values: list[float]) -> float | None:
 
 
 def profile(
-    world_map: Map, start: StartPose, goal: Goal, robot_name: str = "p3at", repeats: int = 3
+    world_map: Map,
+    start: StartPose,
+    goal: Goal,
+    robot_name: str = "p3at",
+    repeats: int = 3,
+    planner: str = "none",
 ) -> dict[str, object]:
-    """Navigator step time and the closed loop's real-time factor on one scenario."""
+    """Navigator step time (under ``planner``: planning included, re-plans amortised over
+    the steps) and the closed loop's real-time factor on one scenario."""
     robot = load_robot(robot_name)
     step_medians, step_p99s, factors = [], [], []
     for seed in range(repeats):
-        nav = make_navigator("bbfh", robot)
+        nav = make_controller("bbfh", robot, planner)
         t0 = time.perf_counter()
         # The loop alone: no clearance probe (a metric, not part of the control cycle).
         res = run_episode(
@@ -258,8 +286,14 @@ def profile(
         },
         "real_time_factor": round(statistics.median(factors), 1),
         "repeats": repeats,
+        "planner": planner,
     }
 
 
 def default_maps_dir() -> Path:
     return Path(__file__).resolve().parents[2] / "maps"
+
+
+def with_sensors(jobs: Sequence[Job], sensors: Sequence[str]) -> list[Job]:
+    """Every job once per sensor set (a sweep dimension), in order."""
+    return [replace(j, sensors=sen) for j in jobs for sen in sensors]

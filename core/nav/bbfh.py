@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 from core.maps.model import Map
 from core.nav.base import NavigatorShell
 from core.nav.behaviours import (
@@ -56,6 +58,11 @@ class BBFHNavigator(NavigatorShell):
         self.sonar_grid = SonarGridUpdater(
             SonarRing(robot), self.grid, self.params.range_median_window
         )
+        half = math.radians(self.params.plan_trust_front_half_angle_deg)
+        self._front_sonars = np.array(
+            [i for i, m in enumerate(robot.sonars) if abs(m.heading_rad) <= half + 1e-9],
+            dtype=np.intp,
+        )
         n = len(robot.sonars)
         self._has_rear = bool(robot.rear_sonars) and n > max(robot.rear_sonars, default=-1)
         self.reset()
@@ -79,6 +86,7 @@ class BBFHNavigator(NavigatorShell):
         self._command = Command.stop()
         self._reverse_drive = False
         self._oa_sign = 0.0
+        self._trusting_plan = False
 
     def lock_behaviour(self, name: str | None) -> None:
         """Run one behaviour alone (as the thesis's figs 3.13-3.16 test them), or ``None``.
@@ -117,6 +125,7 @@ class BBFHNavigator(NavigatorShell):
                 "speed_factor": self._speed_factor,
                 "steering_deg": self._steering_deg,
                 "reverse_drive": self._reverse_drive,
+                "trusting_plan": self._trusting_plan,
             },
             "heading_error_deg": self._heading_error_deg,
             "goal_distance_m": self._goal_distance_m,
@@ -164,8 +173,9 @@ class BBFHNavigator(NavigatorShell):
             dist,
             forces,
             abs(self._command.speed_mps) > 1e-3,
-            planning=self.planner.active,
+            planning=self.planner.active or obs.following_path,
             in_control=obs.in_control,
+            vouched=obs.plan_clear,
         )
         tx, ty = self._target(obs.time_s, (pose.x_m, pose.y_m), (gx, gy), dist)
         bearing = math.atan2(ty - pose.y_m, tx - pose.x_m)
@@ -176,9 +186,13 @@ class BBFHNavigator(NavigatorShell):
         self._arbiter_raw = raw
         if locked and mode != OBSTACLE_AVOIDANCE:
             mode = WALL_FOLLOWING_LEFT if locked == "left" else WALL_FOLLOWING_RIGHT
+        trusted = obs.plan_clear and mode != GOAL_SEEKING and self._front_clear(obs)
+        if trusted:
+            mode = GOAL_SEEKING
         if mode != OBSTACLE_AVOIDANCE:
             self._oa_sign = 0.0
         self._mode = mode
+        self._trusting_plan = trusted
 
         reverse_drive = False
         if mode == GOAL_SEEKING:
@@ -190,6 +204,8 @@ class BBFHNavigator(NavigatorShell):
                 return self._finish(steering, speed, reverse_drive)
             out = self.behaviours.goal_seek(herr)
             turn, speed = out.turn_deg, out.speed_factor
+            if trusted:
+                speed *= self.params.plan_trust_speed_factor
         elif mode == OBSTACLE_AVOIDANCE:
             sign = self._avoidance_side(forces, herr)
             out = self.behaviours.avoid_toward(forces, sign)
@@ -200,6 +216,25 @@ class BBFHNavigator(NavigatorShell):
         self._turn_deg = wrap_deg(turn)
         steering = self.behaviours.steer(self._turn_deg, self.params.max_steering_deg)
         return self._finish(steering, speed, reverse_drive)
+
+    def _front_clear(self, obs: Observation) -> bool:
+        """No front sonar (within the trust half angle of ahead) nor, with a laser, a front
+        laser beam reads closer than the guard: the planner's word is taken only while the
+        robot's own sensors agree."""
+        guard = self.params.plan_trust_front_guard_m
+        ranges = obs.sonar_ranges_m
+        front = self._front_sonars
+        if front.size == 0 or ranges.shape[0] <= int(front.max()):
+            return False
+        if bool((ranges[front] < guard).any()):
+            return False
+        laser, angles = obs.laser_ranges_m, obs.laser_angles_rad
+        if laser is not None and angles is not None:
+            half = math.radians(self.params.plan_trust_front_half_angle_deg)
+            ahead = np.abs(np.asarray(angles)) <= half
+            if bool((np.asarray(laser)[ahead] < guard).any()):
+                return False
+        return True
 
     def _locked_step(self, forces: SectorForces, gx: float, gy: float, pose: Pose2D) -> Command:
         assert self._locked_mode is not None

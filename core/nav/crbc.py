@@ -192,6 +192,7 @@ class CRBCNavigator(NavigatorShell):
             dist,
             forces,
             abs(self._command.speed_mps) > 1e-3,
+            planning=obs.following_path,
             in_control=obs.in_control,
         )
         mode, self._arbiter_raw = self.behaviours.arbitrate(forces, herr, p.arbiter_decision)

@@ -77,13 +77,16 @@ class EscapeMonitor:
         commanded_motion: bool,
         planning: bool = False,
         in_control: bool = True,
+        vouched: bool = False,
     ) -> None:
         """Advance the state machine by one step.
 
         ``planning``: a planned detour is being followed, which may lead away from the goal
         for a while, so lack of progress is not a trap then. ``in_control`` False: someone
         else drives (:attr:`core.types.Observation.in_control`), so the monitor
-        suspends (:meth:`suspend`) instead.
+        suspends (:meth:`suspend`) instead. ``vouched``: a planner vouches the way ahead is
+        free (:attr:`core.types.Observation.plan_clear`), so heavy forces on every side
+        are a door being passed, not a box: the boxed-in trigger waits.
         """
         p = self.params
         if not p.enabled:
@@ -126,7 +129,8 @@ class EscapeMonitor:
             return
         trigger = ""
         if (
-            forces.north >= p.blocked_north_force
+            not vouched
+            and forces.north >= p.blocked_north_force
             and forces.west >= p.blocked_side_force
             and forces.east >= p.blocked_side_force
         ):

@@ -65,6 +65,9 @@ class BBFHParams:
     goal_tolerance_m: float = 0.3
     skid_turn_gain: float = 1.5
     range_median_window: int = 1
+    plan_trust_front_guard_m: float = 0.3
+    plan_trust_front_half_angle_deg: float = 35.0
+    plan_trust_speed_factor: float = 0.5
     comment: str = ""
 
 

@@ -1,0 +1,236 @@
+"""A* over a cost grid as one compiled loop (numba), with the same code runnable in Python.
+
+``astar_cost(cost, start_r, start_c, goal_r, goal_c, max_expansions)`` searches 8-connected
+moves; a move of ``l`` cells (1 or sqrt 2) between cells ``a`` and ``b`` costs
+``l · (cost[a] + cost[b]) / 2``; a non-finite cost is impassable and a diagonal move needs
+both cells it passes between to be passable (no corner cutting). The heuristic is the octile
+distance times the minimum cell cost 1: admissible and consistent, so the path is a cheapest
+one. ``heuristic_weight`` w > 1 is weighted A*: far fewer expansions, a path costing at most
+w times the cheapest. Returns the path's cells (k x 2, start first) and its cost in cell
+lengths, or an empty array and ``inf`` when the goal cannot be reached within
+``max_expansions``.
+
+The open list is a binary heap in flat arrays; stale entries are skipped when popped (lazy
+deletion), so no decrease-key is needed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import cast
+
+import numpy as np
+import numpy.typing as npt
+
+from core.types import FloatArray
+
+__all__ = ["COMPILED", "SMOOTH_COMPILED", "astar_cost", "segment_cost", "smooth_indices"]
+
+IntArray = npt.NDArray[np.int64]
+SQRT2 = math.sqrt(2.0)
+
+
+def astar_cost(
+    cost: FloatArray,
+    start_r: int,
+    start_c: int,
+    goal_r: int,
+    goal_c: int,
+    max_expansions: int,
+    heuristic_weight: float = 1.0,
+) -> tuple[IntArray, float]:
+    rows, cols = cost.shape
+    n = rows * cols
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    cap = 1024
+    heap_f = np.empty(cap, dtype=np.float64)
+    heap_i = np.empty(cap, dtype=np.int64)
+    size = 0
+    dr8 = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
+    dc8 = np.array([1, 0, -1, 0, 1, -1, 1, -1], dtype=np.int64)
+    step8 = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
+    s = start_r * cols + start_c
+    goal = goal_r * cols + goal_c
+    g[s] = 0.0
+    # push start
+    heap_f[0] = 0.0
+    heap_i[0] = s
+    size = 1
+    expansions = 0
+    found = False
+    while size > 0:
+        # pop the minimum
+        cur = heap_i[0]
+        size -= 1
+        if size > 0:
+            last_f = heap_f[size]
+            last_i = heap_i[size]
+            k = 0
+            while True:
+                child = 2 * k + 1
+                if child >= size:
+                    break
+                if child + 1 < size and heap_f[child + 1] < heap_f[child]:
+                    child += 1
+                if heap_f[child] >= last_f:
+                    break
+                heap_f[k] = heap_f[child]
+                heap_i[k] = heap_i[child]
+                k = child
+            heap_f[k] = last_f
+            heap_i[k] = last_i
+        if closed[cur]:
+            continue
+        if cur == goal:
+            found = True
+            break
+        closed[cur] = True
+        expansions += 1
+        if expansions > max_expansions:
+            break
+        r = cur // cols
+        c = cur - r * cols
+        gc = g[cur]
+        cc = cost[r, c]
+        for m in range(8):
+            nr = r + dr8[m]
+            nc = c + dc8[m]
+            if nr < 0 or nr >= rows or nc < 0 or nc >= cols:
+                continue
+            cn = cost[nr, nc]
+            if not math.isfinite(cn):
+                continue
+            if m >= 4 and not (
+                math.isfinite(cost[r + dr8[m], c]) and math.isfinite(cost[r, c + dc8[m]])
+            ):
+                continue
+            nxt = nr * cols + nc
+            if closed[nxt]:
+                continue
+            new = gc + step8[m] * 0.5 * (cc + cn)
+            if new < g[nxt]:
+                g[nxt] = new
+                parent[nxt] = cur
+                ar = abs(nr - goal_r)
+                ac = abs(nc - goal_c)
+                h = heuristic_weight * ((SQRT2 - 1.0) * min(ar, ac) + max(ar, ac))
+                if size == cap:
+                    cap *= 2
+                    nf = np.empty(cap, dtype=np.float64)
+                    ni = np.empty(cap, dtype=np.int64)
+                    nf[:size] = heap_f[:size]
+                    ni[:size] = heap_i[:size]
+                    heap_f = nf
+                    heap_i = ni
+                # push (sift up)
+                f = new + h
+                k = size
+                size += 1
+                while k > 0:
+                    par = (k - 1) // 2
+                    if heap_f[par] <= f:
+                        break
+                    heap_f[k] = heap_f[par]
+                    heap_i[k] = heap_i[par]
+                    k = par
+                heap_f[k] = f
+                heap_i[k] = nxt
+    if not found:
+        return np.empty((0, 2), dtype=np.int64), math.inf
+    length = 1
+    cur = goal
+    while cur != s:
+        cur = parent[cur]
+        length += 1
+    out = np.empty((length, 2), dtype=np.int64)
+    cur = goal
+    for k in range(length - 1, -1, -1):
+        out[k, 0] = cur // cols
+        out[k, 1] = cur - (cur // cols) * cols
+        cur = parent[cur]
+    return out, g[goal]
+
+
+def segment_cost(
+    cost: FloatArray,
+    x0: float,
+    y0: float,
+    cell_m: float,
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+) -> float:
+    """Cost of the straight segment a-b: the mean cell cost over samples every quarter cell
+    times its length; ``inf`` when a sample is lethal or leaves the grid."""
+    rows, cols = cost.shape
+    length = math.hypot(bx - ax, by - ay)
+    n = max(1, math.ceil(length / (0.25 * cell_m)))
+    total = 0.0
+    for k in range(n + 1):
+        t = k / n
+        c = math.floor((ax + t * (bx - ax) - x0) / cell_m)
+        r = math.floor((ay + t * (by - ay) - y0) / cell_m)
+        if r < 0 or r >= rows or c < 0 or c >= cols:
+            return math.inf
+        v = cost[r, c]
+        if not math.isfinite(v):
+            return math.inf
+        total += v
+    return total / (n + 1) * length
+
+
+def smooth_indices(
+    cost: FloatArray, x0: float, y0: float, cell_m: float, points: FloatArray, max_points: int
+) -> IntArray:
+    """Indices of the points a taut path keeps (see :mod:`core.plan.search`): from each kept
+    point, the farthest later one (scanning forward, at most ``max_points`` on) whose
+    straight segment costs no more than the stretch it replaces. The first and last
+    segments may touch lethal cells (a snapped robot or goal): they count as 1e9."""
+    n = points.shape[0]
+    cum = np.zeros(n)
+    for i in range(n - 1):
+        seg = segment_cost(
+            cost, x0, y0, cell_m, points[i, 0], points[i, 1], points[i + 1, 0], points[i + 1, 1]
+        )
+        cum[i + 1] = cum[i] + min(seg, 1e9)
+    keep = np.empty(n, dtype=np.int64)
+    keep[0] = 0
+    m = 1
+    i = 0
+    while i < n - 1:
+        j = i + 1
+        while j < n - 1 and j - i < max_points:
+            short = segment_cost(
+                cost, x0, y0, cell_m, points[i, 0], points[i, 1], points[j + 1, 0], points[j + 1, 1]
+            )
+            if short > cum[j + 1] - cum[i] + 1e-9:
+                break
+            j += 1
+        keep[m] = j
+        m += 1
+        i = j
+    return keep[:m]
+
+
+SearchFn = Callable[[FloatArray, int, int, int, int, int, float], tuple[IntArray, float]]
+SmoothFn = Callable[[FloatArray, float, float, float, FloatArray, int], IntArray]
+
+
+def _compile() -> tuple[SearchFn | None, SmoothFn | None]:
+    try:
+        import numba
+    except ImportError:
+        return None, None
+    jit = numba.njit(cache=True, nogil=True)
+    global segment_cost  # the compiled smoother calls the compiled segment cost
+    plain_segment = segment_cost
+    segment_cost = jit(plain_segment)
+    smooth = cast(SmoothFn, jit(smooth_indices))
+    return cast(SearchFn, jit(astar_cost)), smooth
+
+
+COMPILED, SMOOTH_COMPILED = _compile()
