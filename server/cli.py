@@ -3,9 +3,11 @@
     nfnav run   --map FILE [--start NAME|x,y,deg] [--goal NAME|x,y] [--robot p3at|car]
                 [--controller bbfh] [--noise none|thesis|SPEC] [--seed N] [--max-time S]
                 [--plot PNG] [--json] [--size WxH | --resolution M] [--pose truth|estimate]
+                [--planner none|grid|map] [--beam-model cone|histogram]
     nfnav run   --backend p3at --port URL [--hub URL [--hard-iron X,Y,Z]] --map FILE ...
     nfnav bench [--maps DIR_OR_FILES...] [--worlds barn:DIR] [--robots ...]
-                [--controllers ...] [--noise ...] [--seeds N] [--workers N | --ray ADDRESS]
+                [--controllers ...] [--planners none,grid,map] [--noise ...] [--seeds N]
+                [--workers N | --ray ADDRESS]
                 [--max-time S] [--report DIR] [--json]
     nfnav bench --profile [--map FILE] [--json]
 
@@ -24,6 +26,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import cast
 
 from core.bench.barn import BarnWorld, barn_table, default_barn_dir, load_barn
 from core.bench.episode import EpisodeConfig, EpisodeResult, PoseSource, run_episode
@@ -36,12 +39,16 @@ from core.bench.runner import (
     profile,
     run_jobs,
     summarise,
+    with_sensors,
 )
 from core.maps import Goal, Map, StartPose, load_map
 from core.maps.scenarios import load_real_scenarios
-from core.nav.registry import controller_names, make_navigator
+from core.nav.registry import controller_names
+from core.plan.factory import BEAM_MODELS, make_controller
+from core.plan.navigator import PLANNER_MODES
 from core.robots import load_robot, robot_names
 from core.sim import SimConfig, parse_noise
+from core.sim.config import SENSOR_SETS, SensorSet
 from core.types import Pose2D
 from server.commands import COMMAND_MODULES
 
@@ -154,6 +161,26 @@ def _controller(name: str) -> None:
         raise UsageError(f"--controller {name!r}: choose one of {', '.join(controller_names())}")
 
 
+def _planner(name: str, flag: str = "--planner") -> None:
+    if name not in PLANNER_MODES:
+        raise UsageError(f"{flag} {name!r}: choose one of {', '.join(PLANNER_MODES)}")
+
+
+def _beam_model(name: str) -> None:
+    if name not in BEAM_MODELS:
+        raise UsageError(f"--beam-model {name!r}: choose one of {', '.join(BEAM_MODELS)}")
+
+
+def _sim_config(noise: str, seed: int, sensors: str, robot_name: str) -> SimConfig:
+    if sensors not in SENSOR_SETS:
+        raise UsageError(f"--sensors {sensors!r}: choose one of {', '.join(SENSOR_SETS)}")
+    if "laser" in sensors and load_robot(robot_name).laser is None:
+        raise UsageError(
+            f"--sensors {sensors}: robot {robot_name!r} has no laser (the p3at has one)"
+        )
+    return SimConfig(noise=parse_noise(noise), seed=seed, sensors=cast(SensorSet, sensors))
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     if args.backend == "p3at":
         return _run_on_p3at(args)
@@ -175,9 +202,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     _noise(args.noise)
     if args.max_time <= 0:
         raise UsageError(f"--max-time {args.max_time}: must be > 0 seconds")
+    _planner(args.planner)
+    _beam_model(args.beam_model)
     robot = load_robot(robot_name)
-    nav = make_navigator(args.controller, robot)
-    sim_cfg = SimConfig(noise=parse_noise(args.noise), seed=args.seed)
+    nav = make_controller(args.controller, robot, args.planner, args.beam_model)
+    sim_cfg = _sim_config(args.noise, args.seed, args.sensors, robot.name)
     pose: PoseSource = args.pose or ("estimate" if world_map.access_points else "truth")
     if pose == "estimate" and not world_map.access_points:
         print(
@@ -234,8 +263,11 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     if args.hard_iron is not None and not args.hub:
         raise UsageError("--hard-iron is the hub magnetometer's offset: give --hub URL too")
+    _planner(args.planner)
+    _beam_model(args.beam_model)
     robot_spec = load_robot("p3at")
-    nav = make_navigator(args.controller, robot_spec)
+    nav = make_controller(args.controller, robot_spec, args.planner, args.beam_model)
+    nav.reset(world_map)
     start_pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
     try:
         robot = P3ATRobot.connect(args.port, hub_url=args.hub)
@@ -350,17 +382,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
         world_map = resolve_map(args.map or DEFAULT_MAP)
         start = resolve_start(world_map, None)
         goal = resolve_goal(world_map, None, start)
-        prof = profile(world_map, start, goal, robot_name=(args.robots or ["p3at"])[0])
+        planner = _split(args.planners, ["map"])[0]
+        _planner(planner, "--planners")
+        prof = profile(
+            world_map, start, goal, robot_name=(args.robots or ["p3at"])[0], planner=planner
+        )
+        if planner != "none":
+            from core.bench.plan_bench import replan_benchmark
+
+            prof["replan"] = replan_benchmark()
         if args.json:
             print(json.dumps(prof))
         else:
             st = prof["step_time_us"]
             assert isinstance(st, dict)
             print(
-                f"BBFH on {prof['robot']}, map {prof['map']}: navigator step "
-                f"{st['median']} us median, {st['p99']} us p99; closed-loop real-time "
+                f"BBFH (planner {planner}) on {prof['robot']}, map {prof['map']}: navigator "
+                f"step {st['median']} us median, {st['p99']} us p99; closed-loop real-time "
                 f"factor {prof['real_time_factor']}x"
             )
+            if "replan" in prof:
+                print(f"re-plan on a 401 x 401 office: {json.dumps(prof['replan'])}")
         return 0
     if not args.maps and not args.worlds:
         raise UsageError(
@@ -371,6 +413,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
     robots = _split(args.robots, ["p3at"])
     controllers = _split(args.controllers, ["bbfh"])
     noises = _split(args.noise, ["none"])
+    # Defaults (issue: what the planner knows): the known map where a map is given, the
+    # sensed grid under BARN's protocol (BARN is an unknown-map benchmark).
+    planners = _split(args.planners, ["map"])
+    barn_planners = _split(args.planners, ["grid"])
+    for pl in {*planners, *barn_planners}:
+        _planner(pl, "--planners")
+    sensor_sets = _split(args.sensors, ["sonar"])
+    for sen in sensor_sets:
+        for r in robots:
+            _sim_config("none", 0, sen, r)
     for r in robots:
         _robot(r)
     for c in controllers:
@@ -383,8 +435,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise UsageError(f"--workers {args.workers}: must be at least 1")
     if args.ray is not None and not ray_available():
         raise UsageError("--ray needs Ray installed: pip install '.[cluster]'")
-    jobs = make_jobs(maps, robots, controllers, noises, args.seeds, args.max_time)
-    jobs += make_barn_jobs(worlds, robots, controllers, noises, args.seeds)
+    jobs = make_jobs(maps, robots, controllers, noises, args.seeds, args.max_time, planners)
+    jobs += make_barn_jobs(worlds, robots, controllers, noises, args.seeds, barn_planners)
+    jobs = with_sensors(jobs, sensor_sets)
     if args.clearance_every < 1:
         raise UsageError(f"--clearance-every {args.clearance_every}: must be at least 1")
     jobs = [replace(j, clearance_every=args.clearance_every) for j in attach_references(jobs)]
@@ -472,7 +525,7 @@ def _print_table(results: list[EpisodeResult], summary: dict[str, object]) -> No
             r.start,
             r.goal,
             r.robot,
-            r.controller,
+            r.label,
             r.noise,
             str(r.seed),
             "yes" if r.success else "NO",
@@ -530,13 +583,42 @@ def build_parser() -> argparse.ArgumentParser:
         help="what the navigator drives on: the true pose, or the localiser's estimate from "
         "simulated encoders, IMU and RSSI (default: estimate when the map has access points)",
     )
+    run.add_argument(
+        "--sensors",
+        default="sonar",
+        help="simulated sensors: sonar (default), laser (the SICK LMS200 the P3-AT carries) "
+        "or sonar+laser",
+    )
+    run.add_argument(
+        "--planner",
+        default="map",
+        help="none (the reactive navigator alone, as in the thesis), grid (plan on what the "
+        "sensors have seen) or map (the loaded map plus what the sensors see; default)",
+    )
+    run.add_argument(
+        "--beam-model",
+        dest="beam_model",
+        default="cone",
+        help="the planner's sonar model: cone (log-odds over the whole cone; default) or "
+        "histogram (the thesis's axis-only grid)",
+    )
     run.set_defaults(func=cmd_run)
 
     bench = sub.add_parser("bench", help="run every scenario of several maps")
     bench.add_argument("--maps", nargs="+", help="map files or folders of .json maps")
     bench.add_argument("--robots", nargs="+", help="robots (comma or space separated)")
     bench.add_argument("--controllers", nargs="+", help="controllers (comma or space separated)")
+    bench.add_argument(
+        "--planners",
+        nargs="+",
+        help="planners to sweep: none, grid, map (default: map for --maps, grid for BARN)",
+    )
     bench.add_argument("--noise", nargs="+", help="noise models (comma or space separated)")
+    bench.add_argument(
+        "--sensors",
+        nargs="+",
+        help="sensor sets to sweep: sonar, laser, sonar+laser (default sonar)",
+    )
     bench.add_argument("--seeds", type=int, default=1)
     bench.add_argument("--workers", type=int, default=1, help="processes to use")
     bench.add_argument("--max-time", type=float, default=300.0)

@@ -32,6 +32,8 @@ __all__ = [
     "Ok",
     "ParamsIn",
     "ParamsOut",
+    "PlannerIn",
+    "PlannerOut",
     "RunOut",
     "SessionOut",
     "SpeedIn",
@@ -106,6 +108,17 @@ class ControllerIn(_Model):
 class ControllerOut(_Model):
     type: Literal["controller"] = "controller"
     name: str
+    available: list[str]
+
+
+class PlannerIn(_Model):
+    type: Literal["planner"] = "planner"
+    planner: str = Field(examples=["map"], description="none, grid or map")
+
+
+class PlannerOut(_Model):
+    type: Literal["planner"] = "planner"
+    planner: str
     available: list[str]
 
 

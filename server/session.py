@@ -32,8 +32,10 @@ from core.drivers.backend import P3ATRobot
 from core.loop import Cycle
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
-from core.nav.registry import controller_names, make_navigator
+from core.nav.registry import controller_names
 from core.nav.sonar_grid import SonarGridUpdater
+from core.plan import PLANNER_MODES, PlannedNavigator, PlannerMode, make_controller, make_planned
+from core.plan.navigator import behaviour_lock, local_controller
 from core.robots import RobotSpec
 from core.types import Command, Pose2D
 from server.backends import Backend, CycleLoop
@@ -103,11 +105,12 @@ class RobotSession:
         self.params_version = 1
         self.tuning = Tuning()
         self.controller = settings.controller
+        self.planner = settings.planner
         self.speed_factor = settings.speed_factor
         self.map = with_obstacle_ids(world_map)
         self.map_version = 1
         self.start, self.goal = _start_goal(self.map)
-        self.navigator: Navigator = make_navigator(self.controller, robot)
+        self.navigator: Navigator = make_controller(self.controller, robot, self.planner)
         self.backend: Backend = self._make_backend(hardware)
         self.run_state = "idle"
         self.mode = "stop"
@@ -151,7 +154,16 @@ class RobotSession:
             seed=s.seed,
             control_period_s=s.control_period_s,
             localiser=s.localiser,
+            sensors=s.sensors,
         )
+
+    @property
+    def local_navigator(self) -> Navigator:
+        """The local controller (BBFH or a baseline): under a planner, the navigator the
+        planning layer drives; its parameters and networks are what the tuning edits."""
+        nav = local_controller(self.navigator)
+        assert isinstance(nav, Navigator)
+        return nav
 
     @property
     def loop(self) -> CycleLoop:
@@ -267,11 +279,18 @@ class RobotSession:
             raise InvalidInputError(
                 f"controller {name!r}: choose one of {', '.join(controller_names())}"
             )
-        self.navigator = make_navigator(name, self.robot)
+        self.navigator = make_controller(name, self.robot, self.planner)
         self.navigator.reset(self.map)
         self.controller = name
         self._rewire()
         self.touch()
+
+    def set_planner(self, name: str) -> None:
+        """Switch the planning layer live (none / grid / map); the run goes on."""
+        if name not in PLANNER_MODES:
+            raise InvalidInputError(f"planner {name!r}: choose one of {', '.join(PLANNER_MODES)}")
+        self.planner = name
+        self.set_controller(self.controller)
 
     def install_navigator(self, navigator: Navigator) -> None:
         """Drive on ``navigator`` from the next cycle (same controller, e.g. new parameters).
@@ -279,13 +298,16 @@ class RobotSession:
         The certainty grid carries over when the old and new grids have the same shape, so
         a live membership edit does not make the robot forget the obstacles it has seen."""
         locked = self.mode.removeprefix("lock:") if self.mode.startswith("lock:") else None
+        if self.planner != "none" and not isinstance(navigator, PlannedNavigator):
+            mode: PlannerMode = "grid" if self.planner == "grid" else "map"
+            navigator = make_planned(navigator, self.robot, mode)
         navigator.reset(self.map)
-        new_grid = getattr(navigator, "sonar_grid", None)
-        old_grid = getattr(self.navigator, "sonar_grid", None)
+        new_grid = getattr(local_controller(navigator), "sonar_grid", None)
+        old_grid = getattr(local_controller(self.navigator), "sonar_grid", None)
         if isinstance(new_grid, SonarGridUpdater) and isinstance(old_grid, SonarGridUpdater):
             new_grid.carry_over(old_grid)
         self.navigator = navigator
-        lock = getattr(navigator, "lock_behaviour", None)
+        lock = behaviour_lock(navigator)
         if locked is not None and callable(lock):
             lock(locked)
         self._rewire()
@@ -296,7 +318,7 @@ class RobotSession:
         self._rewire()
 
     def set_mode(self, mode: str) -> None:
-        lock = getattr(self.navigator, "lock_behaviour", None)
+        lock = behaviour_lock(self.navigator)
         if mode.startswith("lock:"):
             behaviour = mode.removeprefix("lock:")
             if behaviour not in BEHAVIOUR_LOCKS:
@@ -494,7 +516,7 @@ class RobotSession:
 
     # -- what clients see -------------------------------------------------------------------
     def grid_frame(self) -> GridFrame | None:
-        grid = getattr(self.navigator, "grid", None)
+        grid = getattr(local_controller(self.navigator), "grid", None)
         cells = getattr(grid, "cells", None)
         params = getattr(grid, "params", None)
         if grid is None or cells is None or params is None:

@@ -25,6 +25,9 @@ import secrets
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast, get_args
+
+from core.sim.config import SensorSet
 
 __all__ = [
     "Settings",
@@ -87,6 +90,8 @@ class Settings:
     ws_rate_hz: float = 20.0
     teleop_deadman_s: float = 0.5
     controller: str = "bbfh"
+    planner: str = "map"
+    sensors: SensorSet = "sonar"
     robot: str = ""
     seed: int = 0
     noise: str = "none"
@@ -209,6 +214,8 @@ def load_settings(
         speed_factor=speed,
         ws_rate_hz=ws_rate,
         controller=str(_pick(flags, env, "controller") or "bbfh"),
+        planner=_planner_setting(_pick(flags, env, "planner")),
+        sensors=_sensors_setting(_pick(flags, env, "sensors")),
         robot=str(_pick(flags, env, "robot") or ""),
         seed=int(str(_pick(flags, env, "seed") or 0)),
         noise=str(_pick(flags, env, "noise") or "none"),
@@ -218,3 +225,20 @@ def load_settings(
         maps_dir=Path(str(maps_dir_raw)) if maps_dir_raw else None,
         web_dir=Path(str(web_dir_raw)) if web_dir_raw else None,
     )
+
+
+def _planner_setting(value: object) -> str:
+    """The planner: none, grid or map (the default: the console always has a map)."""
+    text = str(value or "map")
+    if text not in ("none", "grid", "map"):
+        raise SettingsError(f"planner {text!r}: choose none, grid or map")
+    return text
+
+
+def _sensors_setting(value: object) -> SensorSet:
+    """The simulated sensors: sonar (default), laser or sonar+laser."""
+    text = str(value or "sonar")
+    for choice in get_args(SensorSet):
+        if text == choice:
+            return cast(SensorSet, choice)
+    raise SettingsError(f"sensors {text!r}: choose sonar, laser or sonar+laser")

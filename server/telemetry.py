@@ -5,7 +5,8 @@ Layout (every key always present; unknown values are ``null``):
 - ``seq`` (cycle counter), ``time_s`` (simulated), ``stamp_unix_s`` (wall clock when the
   cycle finished: the websocket latency is measured from it);
 - ``backend`` (sim / p3at), ``run_state`` (idle / running / paused / finished), ``mode``,
-  ``controller``, ``stop_reason`` (why the robot is stopped; empty while it may move);
+  ``controller``, ``planner`` (none / grid / map), ``stop_reason`` (why the robot is
+  stopped; empty while it may move);
 - ``link``: a robot's link (state, url, stopped, stop_reason, robot_name, subclass,
   sip_count, last_sip_age_s, reconnects, bad_frames, last_error, battery_v, stalled, hub),
   null for the simulator;
@@ -18,9 +19,17 @@ Layout (every key always present; unknown values are ``null``):
   ``covariance``: the estimate's 2x2 position covariance (m^2), row-major, or null;
 - ``attitude_true`` / ``attitude_est``: ``{roll_rad, pitch_rad, yaw_rad}``;
 - ``sonar``: ``{ranges_m, origins_xy_m, headings_rad}`` in the world frame;
+- ``laser``: the latest laser scan, ``{ranges_m, angles_rad, origin_xy_m, heading_rad,
+  max_range_m}`` in the world frame (beam ``k`` runs ``ranges_m[k]`` from ``origin_xy_m``
+  along the world angle ``angles_rad[k]``, right to left; ``heading_rad`` is the laser's
+  axis; a range equal to ``max_range_m`` means "no echo"), placed with the pose the scan was
+  taken at; null without a laser (the robot has none, the simulator runs none, a robot);
 - ``command``: what was sent, ``{speed_mps, turn_rate_radps, steering_rad}``;
 - ``speed_mps``, ``steering_rad``: measured;
 - ``explain``: the navigator's :meth:`explain` (forces, arbiter firing, escape);
+- ``plan``: the planning layer's state (planner, status, reason, replans, recoveries,
+  plan length, remaining length, carrot, whether the way to it is vouched clear, the
+  path's points), null with the planner ``none``;
 - ``loop``: ``{step_time_us, cycle_ms, rate_hz}``;
 - ``footprint_xy_m``, ``collisions``, ``goal_reached``, ``goal_xy_m``, ``lease``.
 
@@ -33,12 +42,13 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
+from core.sim.config import LaserSnapshot
 from core.types import Command, Pose2D
 
 if TYPE_CHECKING:
     from server.session import RobotSession
 
-__all__ = ["build_state", "finite_json", "pose_json"]
+__all__ = ["build_state", "finite_json", "laser_json", "pose_json"]
 
 
 def finite_json(value: object, digits: int = 5) -> object:
@@ -64,6 +74,19 @@ def pose_json(pose: Pose2D | None) -> dict[str, float] | None:
     return {"x_m": pose.x_m, "y_m": pose.y_m, "heading_rad": pose.heading_rad}
 
 
+def laser_json(laser: LaserSnapshot | None) -> dict[str, object] | None:
+    """The ``laser`` key of the state (layout in the module docstring)."""
+    if laser is None:
+        return None
+    return {
+        "ranges_m": list(laser.ranges_m),
+        "angles_rad": list(laser.angles_rad),
+        "origin_xy_m": list(laser.origin_xy_m),
+        "heading_rad": laser.heading_rad,
+        "max_range_m": laser.max_range_m,
+    }
+
+
 def build_state(session: RobotSession) -> dict[str, object]:
     """The published state of ``session`` (layout in the module docstring)."""
     backend = session.backend
@@ -72,6 +95,9 @@ def build_state(session: RobotSession) -> dict[str, object]:
     cmd = cyc.command if cyc is not None else Command.stop()
     est = cyc.estimate if cyc is not None else session.loop.estimate
     yaw_true = snap.pose.heading_rad
+    # The plan travels in its own key (not twice, inside explain as well).
+    explain = dict(session.navigator.explain())
+    plan = explain.pop("plan", None)
     state: dict[str, object] = {
         "type": "state",
         "seq": session.seq,
@@ -83,6 +109,7 @@ def build_state(session: RobotSession) -> dict[str, object]:
         "stop_reason": session.stop_reason,
         "link": backend.link(),
         "controller": session.controller,
+        "planner": session.planner,
         "speed": "max" if session.speed_factor is None else session.speed_factor,
         "pose_true": pose_json(snap.pose),
         "pose_est": pose_json(est.pose if est is not None else None),
@@ -99,6 +126,7 @@ def build_state(session: RobotSession) -> dict[str, object]:
             "origins_xy_m": [list(o) for o in snap.sonar_origins],
             "headings_rad": list(snap.sonar_headings_rad),
         },
+        "laser": laser_json(snap.laser),
         "command": {
             "speed_mps": cmd.speed_mps,
             "turn_rate_radps": cmd.turn_rate_radps,
@@ -107,7 +135,8 @@ def build_state(session: RobotSession) -> dict[str, object]:
         "speed_mps": snap.speed_mps,
         "turn_rate_radps": snap.turn_rate_radps,
         "steering_rad": snap.steering_rad,
-        "explain": session.navigator.explain(),
+        "explain": explain,
+        "plan": plan if isinstance(plan, dict) else None,
         "loop": {
             "step_time_us": cyc.step_time_us if cyc is not None else None,
             "cycle_ms": session.last_cycle_ms,

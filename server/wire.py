@@ -16,9 +16,11 @@ __all__ = [
     "CommandOut",
     "DeltaMsg",
     "HubLinkOut",
+    "LaserOut",
     "LeaseState",
     "LinkOut",
     "LoopTiming",
+    "PlanOut",
     "PongMsg",
     "PoseOut",
     "SnapshotMsg",
@@ -95,6 +97,30 @@ class LinkOut(_Wire):
     hub: HubLinkOut | None
 
 
+class LaserOut(_Wire):
+    ranges_m: list[float | None]
+    angles_rad: list[float]
+    origin_xy_m: list[float]
+    heading_rad: float
+    max_range_m: float
+
+
+class PlanOut(_Wire):
+    planner: str
+    status: str
+    reason: str
+    replans: int
+    failures: int
+    recoveries: int
+    last_replan_why: str
+    plan_length_m: float | None
+    remaining_m: float | None
+    carrot_xy_m: list[float] | None
+    way_clear: bool
+    points_m: list[list[float]]
+    plan_ms: float
+
+
 class StateOut(_Wire):
     type: Literal["state"] = "state"
     seq: int
@@ -106,6 +132,7 @@ class StateOut(_Wire):
     stop_reason: str
     link: LinkOut | None
     controller: str
+    planner: Literal["none", "grid", "map"]
     speed: float | Literal["max"]
     pose_true: PoseOut
     pose_est: PoseOut | None
@@ -114,6 +141,8 @@ class StateOut(_Wire):
     attitude_true: Attitude
     attitude_est: Attitude | None
     sonar: SonarOut
+    laser: LaserOut | None
+    plan: PlanOut | None
     command: CommandOut
     speed_mps: float
     turn_rate_radps: float

@@ -12,6 +12,7 @@ from core.maps.model import Map
 from core.nav.base import Navigator
 from core.robots import RobotSpec
 from core.sim import SimConfig, SimSnapshot, Simulator, parse_noise
+from core.sim.config import SensorSet
 from core.types import Command, Pose2D
 from server.errors import InvalidInputError
 
@@ -20,7 +21,9 @@ __all__ = ["SimBackend"]
 
 class SimBackend:
     """See :mod:`server.backends`. ``localiser``: run the simulated sensors and the fusion
-    localiser (the navigator then drives on the estimate)."""
+    localiser (the navigator then drives on the estimate). ``sensors``: the simulator's range
+    sensors (:class:`~core.sim.SimConfig`); with a laser, :meth:`snapshot` carries its latest
+    scan in the world frame (``SimSnapshot.laser``), else that is None."""
 
     kind = "sim"
     paced_by_robot = False
@@ -38,9 +41,11 @@ class SimBackend:
         seed: int,
         control_period_s: float,
         localiser: bool,
+        sensors: SensorSet = "sonar",
     ) -> None:
         self.map = world_map
         self.robot = robot
+        self.sensors: SensorSet = sensors
         self.noise_spec = noise
         self.seed = seed
         self.control_period_s = control_period_s
@@ -49,7 +54,8 @@ class SimBackend:
         self.loop = self._make_loop(navigator, goal_xy_m, localiser_params)
 
     def _make_sim(self, pose: Pose2D) -> Simulator:
-        cfg = SimConfig(noise=parse_noise(self.noise_spec), seed=self.seed)
+        # ValueError when the sensors name a laser the robot does not have (SimConfig's text).
+        cfg = SimConfig(noise=parse_noise(self.noise_spec), seed=self.seed, sensors=self.sensors)
         return Simulator(self.map, self.robot, pose, cfg)
 
     @property
@@ -61,6 +67,7 @@ class SimBackend:
         return self.sim.pose
 
     def snapshot(self) -> SimSnapshot:
+        """The simulator's snapshot; ``laser`` is its latest scan (world frame) or None."""
         return self.sim.snapshot()
 
     def odometry_pose(self) -> Pose2D | None:

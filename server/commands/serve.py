@@ -49,6 +49,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--speed", help="simulator pace: 1 (real time), a factor k, or max")
     p.add_argument("--maps-dir", dest="maps_dir", help="writable folder for saved maps")
     p.add_argument("--controller", help="initial controller (default bbfh)")
+    p.add_argument("--sensors", help="simulated sensors: sonar (default), laser or sonar+laser")
+    p.add_argument(
+        "--planner", help="none, grid or map (default: map, the loaded map plus the sonars)"
+    )
     p.add_argument("--robot", help="robot (default: the map's)")
     p.add_argument("--seed", type=int, help="simulator seed")
     p.add_argument("--noise", help="sonar noise: none, thesis or SPEC")
@@ -79,6 +83,8 @@ def _serve(args: argparse.Namespace) -> int:
             "speed",
             "maps_dir",
             "controller",
+            "planner",
+            "sensors",
             "robot",
             "seed",
             "noise",

@@ -147,8 +147,10 @@ def test_cli_bench_on_barn_prints_the_summary_keys(tmp_path, capsys):
         "mean_time_s",
         "escapes",
     ):
-        assert key in doc["summary"]["bbfh"], key
+        # BARN is an unknown-map benchmark: the planner defaults to the sensed grid.
+        assert key in doc["summary"]["bbfh+grid"], key
     assert len(doc["runs"]) == 2 and {r["controller"] for r in doc["runs"]} == {"bbfh", "crbc"}
+    assert {r["planner"] for r in doc["runs"]} == {"grid"}
     assert all("min_clearance_m" in r and "spl" in r and "barn_score" in r for r in doc["runs"])
     assert [row["world"] for row in doc["barn"]] == [36, 36]
 

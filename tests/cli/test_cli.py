@@ -27,6 +27,9 @@ RUN_KEYS = {
     "map",
     "seed",
     "escapes",
+    "planner",
+    "replans",
+    "plan_length_m",
 }
 
 
@@ -156,8 +159,38 @@ def test_bench_json_has_runs_and_summary(capsys):
     data = json.loads(out)
     assert len(data["runs"]) == 2 * 2  # two scenarios x two robots
     assert all(set(r) >= RUN_KEYS for r in data["runs"])
-    s = data["summary"]["bbfh"]
+    # --maps plans on the known map by default: the summary groups bbfh under it.
+    assert {r["planner"] for r in data["runs"]} == {"map"}
+    s = data["summary"]["bbfh+map"]
     assert s["runs"] == 4 and s["success_rate"] == 1.0 and s["collision_rate"] == 0.0
+
+
+def test_bench_sweeps_planners_and_reports_them_apart(capsys):
+    maps = Path(__file__).resolve().parents[2] / "maps"
+    code, out, _ = run_cli(
+        capsys,
+        "bench",
+        "--maps",
+        str(maps / "u_trap.json"),
+        "--robots",
+        "p3at",
+        "--planners",
+        "none,grid,map",
+        "--json",
+    )
+    assert code == 0
+    data = json.loads(out)
+    assert [r["planner"] for r in data["runs"]] == ["none", "grid", "map"]
+    assert set(data["summary"]) == {"bbfh", "bbfh+grid", "bbfh+map"}
+    none, grid, planned = data["runs"]
+    assert none["replans"] == 0 and none["plan_length_m"] is None
+    assert grid["replans"] >= 1 and planned["replans"] >= 1
+    assert planned["plan_length_m"] is not None and planned["success"]
+
+
+def test_bench_rejects_an_unknown_planner(capsys):
+    code, _, err = run_cli(capsys, "bench", "--maps", "u_trap", "--planners", "astar")
+    assert code == 2 and "--planners 'astar'" in err and "none, grid, map" in err
 
 
 def test_bench_rejects_an_empty_folder(capsys, tmp_path):
@@ -172,6 +205,9 @@ def test_bench_profile_reports_step_time_and_real_time_factor(capsys):
     assert set(data["step_time_us"]) == {"median", "p99"}
     assert data["step_time_us"]["median"] > 0
     assert data["real_time_factor"] > 1.0
+    # The planner is part of the step by default, and the re-plan benchmark reports.
+    assert data["planner"] == "map"
+    assert set(data["replan"]["replan_ms"]) == {"median", "p99"}
 
 
 def test_console_script_is_installed():

@@ -20,7 +20,7 @@ def test_params_are_validated_and_versioned(client: TestClient) -> None:
     assert r.json()["version"] == p["version"] + 1 and r.json()["nav"]["goal_tolerance_m"] == 0.4
     session = client.app.state.session  # type: ignore[attr-defined]
     assert session.backend.sim.config.noise.kind == "multiplicative"
-    assert session.navigator.params.goal_tolerance_m == 0.4
+    assert session.local_navigator.params.goal_tolerance_m == 0.4
     r = client.put("/api/params", json=body, headers=AUTH)  # stale version
     assert r.status_code == 409 and "GET /api/params" in r.json()["detail"]
     v = r2 = client.get("/api/params").json()["version"]

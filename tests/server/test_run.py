@@ -96,11 +96,18 @@ def test_real_time_pacing(tmp_path: object) -> None:
 
     assert isinstance(tmp_path, Path)
     with make_client(tmp_path, speed="4") as c:
+        t_before_start = time.perf_counter()
         c.post("/api/run/start", headers=AUTH)
+        t_after_start = time.perf_counter()
         time.sleep(0.5)
+        t_before_pause = time.perf_counter()
         sim_s = c.post("/api/run/pause", headers=AUTH).json()["time_s"]
-    # 4x real time for 0.5 s of wall time: about 2 s simulated (coarse: shared CPU).
-    assert 1.0 <= sim_s <= 2.4
+        t_after_pause = time.perf_counter()
+    # 4x real time: the loop runs from inside the start request until inside the pause
+    # request, so the simulated time lies within 4x the windows around those calls (the
+    # lower side coarse, 0.5x, for a shared CPU; the upper side one control period over).
+    assert 0.5 * 4.0 * (t_before_pause - t_after_start) <= sim_s
+    assert sim_s <= 4.0 * (t_after_pause - t_before_start) + 0.1 + 1e-9
 
 
 def test_a_finished_run_leaves_the_robot_at_rest(client: TestClient) -> None:

@@ -21,7 +21,7 @@ def test_membership_edit_rebuilds_the_live_navigator(client: TestClient) -> None
     assert set(got["terms"]) >= {"goal_seeking", "obstacle_avoidance", "arbiter"}
     ce = got["terms"]["goal_seeking"]["heading_error_deg"]["CE"]
     assert ce["kind"] == "gaussian"
-    old_nav = session.navigator
+    old_nav = session.local_navigator
     client.put("/api/mode", json={"mode": "lock:obstacle_avoidance"}, headers=AUTH)
     version = client.get("/api/params").json()["version"]
     edit = {"goal_seeking": {"heading_error_deg": {"CE": {"params": [0.0, 20.0]}}}}
@@ -31,7 +31,7 @@ def test_membership_edit_rebuilds_the_live_navigator(client: TestClient) -> None
     assert out["version"] == version + 1
     assert out["terms"]["goal_seeking"]["heading_error_deg"]["CE"]["params"] == [0.0, 20.0]
     # A new navigator drives on the edited network; the other terms are unchanged.
-    nav = session.navigator
+    nav = session.local_navigator
     assert nav is not old_nav
     labels = dict(nav.behaviours.goal_seeking.inputs[0].terms)
     assert labels["CE"].params == (0.0, 20.0)
@@ -49,7 +49,7 @@ def test_membership_edit_rebuilds_the_live_navigator(client: TestClient) -> None
 
 def test_bad_membership_is_refused_naming_the_field(client: TestClient) -> None:
     session = client.app.state.session  # type: ignore[attr-defined]
-    nav = session.navigator
+    nav = session.local_navigator
     v = client.get("/api/params/membership").json()["version"]
     cases = {
         "terms.goal_seeking.heading_error_deg.CE": {"params": [0.0]},  # one number short
@@ -65,7 +65,7 @@ def test_bad_membership_is_refused_naming_the_field(client: TestClient) -> None:
     body = {"version": v, "terms": {"nope": {}}}
     r = client.put("/api/params/membership", json=body, headers=AUTH)
     assert r.status_code == 422 and "terms.nope" in r.json()["detail"]
-    assert session.navigator is nav and session.params_version == v  # nothing applied
+    assert session.local_navigator is nav and session.params_version == v  # nothing applied
     assert client.put("/api/params/membership", json={"version": v}).status_code == 401
 
 
@@ -113,13 +113,13 @@ def test_a_membership_edit_keeps_the_obstacles_seen_so_far(client: TestClient) -
     session = client.app.state.session  # type: ignore[attr-defined]
     for _ in range(15):  # a few cycles: the sonar puts the map's obstacles into the grid
         assert client.post("/api/run/step", headers=AUTH).status_code == 200
-    seen = session.navigator.grid.cells.copy()
+    seen = session.local_navigator.grid.cells.copy()
     assert seen.any()
     version = client.get("/api/params").json()["version"]
     edit = {"goal_seeking": {"heading_error_deg": {"CE": {"params": [0.0, 20.0]}}}}
     r = client.put("/api/params/membership", json={"version": version, "terms": edit}, headers=AUTH)
     assert r.status_code == 200
-    grid = session.navigator.grid
+    grid = session.local_navigator.grid
     assert (grid.cells == seen).all()  # the rebuilt navigator starts from the same grid
     assert client.post("/api/run/step", headers=AUTH).status_code == 200
     assert grid.cells.any()

@@ -1,19 +1,30 @@
-"""Mode (stop / auto / teleop / behaviour locks), teleop commands and the controller."""
+"""Mode (stop / auto / teleop / behaviour locks), teleop commands, the controller and the
+planner."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter
 
 from core.nav.registry import controller_names
+from core.plan.navigator import PLANNER_MODES, behaviour_lock
 from server.api.deps import Controller, SessionDep, Viewer
-from server.schemas import ControllerIn, ControllerOut, ModeIn, ModeOut, TeleopIn, TeleopOut
+from server.schemas import (
+    ControllerIn,
+    ControllerOut,
+    ModeIn,
+    ModeOut,
+    PlannerIn,
+    PlannerOut,
+    TeleopIn,
+    TeleopOut,
+)
 from server.session import BEHAVIOUR_LOCKS, RobotSession
 
 router = APIRouter(prefix="/api", tags=["mode"], dependencies=[Viewer])
 
 
 def mode_out(session: RobotSession) -> ModeOut:
-    locks = callable(getattr(session.navigator, "lock_behaviour", None))
+    locks = behaviour_lock(session.navigator) is not None
     modes = ["stop", "auto", "teleop"] + ([f"lock:{b}" for b in BEHAVIOUR_LOCKS] if locks else [])
     return ModeOut(mode=session.mode, modes=modes, locks_supported=locks)
 
@@ -49,3 +60,16 @@ async def get_controller(session: SessionDep) -> ControllerOut:
 async def put_controller(body: ControllerIn, session: SessionDep, _c: Controller) -> ControllerOut:
     session.set_controller(body.name)
     return ControllerOut(name=session.controller, available=controller_names())
+
+
+@router.get("/planner")
+async def get_planner(session: SessionDep) -> PlannerOut:
+    return PlannerOut(planner=session.planner, available=list(PLANNER_MODES))
+
+
+@router.put("/planner")
+async def put_planner(body: PlannerIn, session: SessionDep, _c: Controller) -> PlannerOut:
+    """Switch the planning layer live: none (BBFH alone), grid (plan on what the sonars
+    saw) or map (the loaded map plus what they see)."""
+    session.set_planner(body.planner)
+    return PlannerOut(planner=session.planner, available=list(PLANNER_MODES))

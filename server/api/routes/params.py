@@ -18,7 +18,7 @@ _Scalar = float | int | str | bool
 
 
 def _nav_scalars(session: RobotSession) -> dict[str, _Scalar]:
-    params = getattr(session.navigator, "params", None)
+    params = getattr(session.local_navigator, "params", None)
     if params is None or not is_dataclass(params):
         return {}
     out: dict[str, _Scalar] = {}
@@ -76,11 +76,11 @@ async def put_params(body: ParamsIn, session: SessionDep, _c: Controller) -> Par
     if body.sim_noise is not None:
         session.set_noise(body.sim_noise)
     if nav:
-        params = getattr(session.navigator, "params", None)
+        params = getattr(session.local_navigator, "params", None)
         assert params is not None and is_dataclass(params) and not isinstance(params, type)
         # Frozen parameters: the navigator reads them every step, so a replaced copy applies
         # from the next cycle.
-        session.navigator.params = replace(params, **nav)  # type: ignore[attr-defined]
+        session.local_navigator.params = replace(params, **nav)  # type: ignore[attr-defined]
     session.params_version += 1
     session.touch()
     return params_out(session)

@@ -35,7 +35,7 @@ def _check_version(session: RobotSession, version: int) -> None:
 
 
 def _membership_out(session: RobotSession) -> MembershipOut:
-    terms = terms_of(live_networks(session.navigator, session.controller))
+    terms = terms_of(live_networks(session.local_navigator, session.controller))
     return MembershipOut(
         version=session.params_version,
         controller=session.controller,
@@ -58,7 +58,7 @@ async def get_membership(session: SessionDep) -> MembershipOut:
 async def put_membership(body: MembershipIn, session: SessionDep, _c: Controller) -> MembershipOut:
     """Edit terms (only those given); the navigator is rebuilt on the edited networks."""
     _check_version(session, body.version)
-    networks = live_networks(session.navigator, session.controller)
+    networks = live_networks(session.local_navigator, session.controller)
     edit: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
         net: {
             var: {label: t.model_dump(exclude_none=True) for label, t in by_label.items()}
@@ -68,7 +68,7 @@ async def put_membership(body: MembershipIn, session: SessionDep, _c: Controller
     }
     edited = apply_terms(networks, edit)
     if edit:
-        current = session.navigator
+        current = session.local_navigator
         assert isinstance(current, BBFHNavigator)  # live_networks refused anything else
         session.install_navigator(session.tuning.build_navigator(current, edited))
     session.params_version += 1

@@ -59,6 +59,14 @@ export interface HubLinkOut {
   bad_lines: number;
 }
 
+export interface LaserOut {
+  ranges_m: (number | null)[];
+  angles_rad: number[];
+  origin_xy_m: number[];
+  heading_rad: number;
+  max_range_m: number;
+}
+
 export interface LeaseIn {
   type?: "lease";
   name?: string;
@@ -197,6 +205,33 @@ export interface ParamsOut {
   nav: Record<string, number | string | boolean>;
 }
 
+export interface PlanOut {
+  planner: string;
+  status: string;
+  reason: string;
+  replans: number;
+  failures: number;
+  recoveries: number;
+  last_replan_why: string;
+  plan_length_m: number | null;
+  remaining_m: number | null;
+  carrot_xy_m: number[] | null;
+  way_clear: boolean;
+  points_m: number[][];
+  plan_ms: number;
+}
+
+export interface PlannerIn {
+  type?: "planner";
+  planner: string;
+}
+
+export interface PlannerOut {
+  type?: "planner";
+  planner: string;
+  available: string[];
+}
+
 export interface PongMsg {
   type?: "pong";
   t: number | string | null;
@@ -270,6 +305,7 @@ export interface StateOut {
   stop_reason: string;
   link: LinkOut | null;
   controller: string;
+  planner: "none" | "grid" | "map";
   speed: number | "max";
   pose_true: PoseOut;
   pose_est: PoseOut | null;
@@ -278,6 +314,8 @@ export interface StateOut {
   attitude_true: Attitude;
   attitude_est: Attitude | null;
   sonar: SonarOut;
+  laser: LaserOut | null;
+  plan: PlanOut | null;
   command: CommandOut;
   speed_mps: number;
   turn_rate_radps: number;
