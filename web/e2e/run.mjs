@@ -10,6 +10,7 @@ import {
 } from "./lib.mjs";
 
 const SCREENSHOT = process.env.NFNAV_SCREENSHOT ?? "/tmp/nfnav-console.png";
+const PLAN_SCREENSHOT = process.env.NFNAV_PLAN_SCREENSHOT ?? "/tmp/nfnav-console-plan.png";
 
 async function main() {
   if (!existsSync(CHROMIUM)) {
@@ -192,6 +193,40 @@ async function main() {
         const s = await state();
         return s.mode === "stop" && Math.abs(s.speed_mps) < 0.02;
       }, 3000);
+    });
+
+    await step("the plan is drawn after Start", async () => {
+      // The map panel's canvas says what its plan and laser layers drew (data-plan-points,
+      // data-laser-echoes), as it does for the grid and the trails.
+      const drawnPlan = async () => Number(await canvas.getAttribute("data-plan-points"));
+      await waitFor("the planner selector", async () => (await op.inputValue("#run-planner")) === "map");
+      await op.click("#run-reset"); // a fresh run: the navigator forgets its path
+      await waitFor("no plan before Start", async () => {
+        const s = await state();
+        return s.run_state === "idle" && s.plan !== null && s.plan.points_m.length === 0;
+      });
+      await waitFor("nothing drawn before Start", async () => (await drawnPlan()) === 0);
+      await op.click("#run-start");
+      await waitFor("a plan in the state", async () => {
+        const p = (await state()).plan;
+        return p !== null && p.planner === "map" && p.points_m.length >= 2;
+      }, 30000);
+      await waitFor("the plan on the map", async () => (await drawnPlan()) >= 2);
+      await op.locator("#explain-plan[data-status=following]", { hasText: "planner: map · following" }).waitFor();
+      await op.screenshot({ path: PLAN_SCREENSHOT });
+      const s = await state();
+      const echoes = Number(await canvas.getAttribute("data-laser-echoes"));
+      check(s.laser !== null || echoes === 0, `${echoes} laser echoes drawn without a laser`);
+
+      await op.selectOption("#run-planner", "none");
+      // Switching builds a new navigator on the server: allow a loaded machine its time.
+      await waitFor("no plan under the planner none", async () => (await state()).plan === null, 30000);
+      await waitFor("the plan gone from the map", async () => (await drawnPlan()) === 0);
+      await op.locator("#explain-plan[data-status=none]", { hasText: "planner: none" }).waitFor();
+      check((await api("GET", "/api/planner")).planner === "none", "GET /api/planner does not say none");
+
+      await op.selectOption("#run-planner", "map"); // back to the server's default
+      await waitFor("the planner map again", async () => (await state()).plan?.planner === "map", 30000);
     });
 
     await op.screenshot({ path: SCREENSHOT });

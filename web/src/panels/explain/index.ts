@@ -1,5 +1,8 @@
-// Explain: sector force bars, arbiter mode and its strongest rules, behaviour output, escape.
+// Explain: sector force bars, arbiter mode and its strongest rules, behaviour output, escape;
+// the planner: status, why there is no path, re-plans, recoveries, lengths, way clear.
+import type { PlanOut } from "../../generated/api";
 import { el, type Panel } from "../../core/panel";
+import { planSummary } from "./plan";
 
 const SECTORS = ["west", "west_north", "north_west", "north", "north_east", "east_north", "east"];
 
@@ -15,8 +18,23 @@ export const explainPanel: Panel = (ctx) => {
     bars.append(row);
   }
   const info = el("div", { class: "readout", id: "explain-mode" });
-  ctx.root.append(h, bars, info);
+  const planAlert = el("div", { class: "alert", id: "explain-plan-alert" });
+  planAlert.hidden = true;
+  const plan = el("div", { class: "readout", id: "explain-plan" });
+  ctx.root.append(h, bars, info, planAlert, plan);
+  let shownPlan = "";
+  const showPlan = (p: PlanOut | null): void => {
+    const sum = planSummary(p);
+    const key = JSON.stringify(sum);
+    if (key === shownPlan) return;
+    shownPlan = key;
+    plan.dataset["status"] = sum.status;
+    plan.replaceChildren(...sum.lines.map((line) => el("div", {}, line)));
+    planAlert.textContent = sum.alert;
+    planAlert.hidden = sum.alert === "";
+  };
   const unsub = ctx.store.subscribe((s) => {
+    if (s.state) showPlan(s.state.plan ?? null);
     const ex = s.state?.explain as Record<string, unknown> | undefined;
     if (!ex) return;
     const forces = (ex["forces"] ?? {}) as Record<string, number>;

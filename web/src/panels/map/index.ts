@@ -1,8 +1,11 @@
-// The map: obstacles, grid heat map, robot, sonar, trails, start, goal, access points.
+// The map: obstacles, grid heat map, robot, sonar, laser scan, trails, the planner's path
+// and carrot, start, goal, access points.
 // Drag with the pan tool (or the middle button) to pan, wheel to zoom; other tools go to the
 // editor's pointer handler in world metres.
 import { el, type Panel, type View } from "../../core/panel";
+import { drawLaser } from "./laser";
 import { drawGoal, drawGrid, drawPreview, drawRobot, drawTrail, drawWorld, toWorld } from "./layers";
+import { drawPlan } from "./plan";
 
 export const mapPanel: Panel = (ctx) => {
   const canvas = el("canvas", { id: "map-canvas", "data-testid": "map" });
@@ -55,6 +58,9 @@ export const mapPanel: Panel = (ctx) => {
     drawTrail(g, view, w, h, s.trail, "#1d3557");
     drawTrail(g, view, w, h, s.estTrail, "#6a4c93");
     canvas.dataset["odomPoints"] = String(s.odomTrail.length);
+    // What the laser and plan layers drew, for tests: echoes, and the path's points.
+    canvas.dataset["laserEchoes"] = String(drawLaser(g, view, w, h, s.state?.laser ?? null));
+    canvas.dataset["planPoints"] = String(drawPlan(g, view, w, h, s.state?.plan ?? null));
     if (s.state) {
       drawGoal(g, view, w, h, s.state.goal_xy_m);
       drawRobot(g, view, w, h, s.state);

@@ -14,7 +14,8 @@ export function toWorld(v: View, w: number, h: number, px: number, py: number): 
   return [(px - w / 2) / v.scale + v.cx, (h / 2 - py) / v.scale + v.cy];
 }
 
-function path(g: Ctx2D, v: View, w: number, h: number, pts: [number, number][], close: boolean): void {
+// A polyline (or polygon) through world points, ready to stroke or fill.
+export function path(g: Ctx2D, v: View, w: number, h: number, pts: [number, number][], close: boolean): void {
   g.beginPath();
   pts.forEach(([x, y], i) => {
     const [px, py] = toScreen(v, w, h, x, y);

@@ -1,4 +1,5 @@
-// Run controls: start, pause, step, reset, speed, controller.
+// Run controls: start, pause, step, reset, speed, controller, planner.
+import type { PlannerOut } from "../../generated/api";
 import { el, type Panel } from "../../core/panel";
 
 export const runPanel: Panel = (ctx) => {
@@ -22,9 +23,30 @@ export const runPanel: Panel = (ctx) => {
   speed.onchange = () => ctx.api.send("PUT", "/api/run/speed", { speed: speed.value });
   const controller = el("select", { id: "run-controller" });
   controller.onchange = () => ctx.api.send("PUT", "/api/controller", { name: controller.value });
+  // The planning layer under the controller (none / grid / map), switched live. A refused
+  // switch is reported like every control (the status line) and the selector shows what
+  // the server runs again.
+  const planner = el("select", { id: "run-planner", title: "planner: none, grid (what the sonars saw) or map" });
+  let plannerPending = 0;
+  const showPlanner = (p: PlannerOut): void => {
+    if (planner.options.length !== p.available.length) {
+      planner.replaceChildren(...p.available.map((n) => el("option", { value: n }, `plan: ${n}`)));
+    }
+    planner.value = p.planner;
+  };
+  const loadPlanner = (): Promise<void> =>
+    ctx.api.call<PlannerOut>("GET", "/api/planner").then(showPlanner).catch(() => undefined);
+  planner.onchange = () => {
+    plannerPending++;
+    ctx.api
+      .call<PlannerOut>("PUT", "/api/planner", { planner: planner.value })
+      .then(showPlanner, loadPlanner)
+      .finally(() => plannerPending--);
+  };
   const line = el("div", { class: "readout", id: "run-state" });
-  bar.append(speed, controller);
+  bar.append(speed, controller, planner);
   ctx.root.append(h, bar, line);
+  void loadPlanner();
   ctx.api
     .call<{ name: string; available: string[] }>("GET", "/api/controller")
     .then((c) => {
@@ -45,6 +67,11 @@ export const runPanel: Panel = (ctx) => {
     const sp = String(st.speed);
     if (document.activeElement !== speed && speed.value !== sp) speed.value = sp;
     if (document.activeElement !== controller && controller.value !== st.controller) controller.value = st.controller;
+    // The state carries the plan only under a planner: no plan is the planner "none".
+    const running = st.plan?.planner ?? "none";
+    if (plannerPending === 0 && document.activeElement !== planner && planner.value !== running && planner.options.length > 0) {
+      planner.value = running;
+    }
   });
   return () => {
     unsub();
