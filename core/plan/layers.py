@@ -117,28 +117,26 @@ class HistogramLayer:
         """The frame's cells [r0, r1) x [c0, c1) of :meth:`occupied`."""
         return self.occupied()[r0:r1, c0:c1]
 
-    def occupied_within(self, x_m: float, y_m: float, radius_m: float) -> bool:
+    def _square(self, x_m: float, y_m: float, radius_m: float) -> tuple[int, int, int, int, int]:
+        """The grid cells' square around a point: (r0, r1, c0, c1) clipped, and its half
+        side k in cells; empty (r0 >= r1) off the grid."""
         g = self.grid
-        w = g.params.cell_m
         n = g.params.global_cells
         r, c = g.cell_of(x_m, y_m)
-        k = int(np.ceil(radius_m / w))
-        r0, r1 = max(r - k, 0), min(r + k + 1, n)
-        c0, c1 = max(c - k, 0), min(c + k + 1, n)
+        k = int(np.ceil(radius_m / g.params.cell_m))
+        return max(r - k, 0), min(r + k + 1, n), max(c - k, 0), min(c + k + 1, n), k
+
+    def occupied_within(self, x_m: float, y_m: float, radius_m: float) -> bool:
+        r0, r1, c0, c1, _ = self._square(x_m, y_m, radius_m)
         if r0 >= r1 or c0 >= c1:
             return False
-        return bool((g.cells[r0:r1, c0:c1] >= self.certainty_min).any())
+        return bool((self.grid.cells[r0:r1, c0:c1] >= self.certainty_min).any())
 
     def clear_disc(self, x_m: float, y_m: float, radius_m: float) -> None:
-        g = self.grid
-        w = g.params.cell_m
-        n = g.params.global_cells
-        r, c = g.cell_of(x_m, y_m)
-        k = int(np.ceil(radius_m / w))
-        r0, r1 = max(r - k, 0), min(r + k + 1, n)
-        c0, c1 = max(c - k, 0), min(c + k + 1, n)
+        r0, r1, c0, c1, k = self._square(x_m, y_m, radius_m)
         if r0 >= r1 or c0 >= c1:
             return
+        r, c = self.grid.cell_of(x_m, y_m)
         yy, xx = np.mgrid[r0:r1, c0:c1]
         disc = (yy - r) ** 2 + (xx - c) ** 2 <= k * k
-        g.cells[r0:r1, c0:c1][disc] = 0.0
+        self.grid.cells[r0:r1, c0:c1][disc] = 0.0

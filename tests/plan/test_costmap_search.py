@@ -220,3 +220,22 @@ def test_weighted_search_bounds_the_cost_and_weight_one_is_optimal() -> None:
     _, weighted = astar_cost(cost, 0, 0, 39, 39, 10**6, 1.5)
     assert exact == pytest.approx(best)
     assert best - 1e-9 <= weighted <= 1.5 * best
+
+
+def test_the_histogram_layer_clears_a_disc_and_answers_for_a_neighbourhood() -> None:
+    from core.plan.layers import HistogramLayer
+    from core.robots import load_robot
+
+    layer = HistogramLayer(load_robot("p3at"))
+    frame = Frame((-5.0, -5.0), (100, 100), 0.1)
+    layer.reset_frame(frame)
+    layer.grid.reset(0.0, 0.0)
+    r, c = layer.grid.cell_of(1.0, 0.0)
+    layer.grid.cells[r, c] = 4.0
+    assert layer.occupied_within(1.2, 0.0, 0.3)
+    assert not layer.occupied_within(2.0, 0.0, 0.3)
+    occ = layer.occupied()
+    fr, fc = frame.cell_of(1.05, 0.05)
+    assert occ[fr, fc] and occ.sum() == 1
+    layer.clear_disc(0.9, 0.0, 0.3)
+    assert not layer.occupied_within(1.2, 0.0, 0.3)
