@@ -112,6 +112,7 @@ class PlanOut(_Wire):
     replans: int
     failures: int
     recoveries: int
+    optimistic_plans: int
     last_replan_why: str
     plan_length_m: float | None
     remaining_m: float | None
@@ -119,6 +120,8 @@ class PlanOut(_Wire):
     way_clear: bool
     points_m: list[list[float]]
     plan_ms: float
+    guard_active: bool
+    guard_interventions: int
 
 
 class StateOut(_Wire):

@@ -17,8 +17,11 @@ every controller drives the same plan) and per step:
    stops and says why. The local controller's own escape (back up when stalled or boxed in)
    stays on.
 
-No path → the robot stops (never drives blind) and ``explain()["planner"]["reason"]`` says
-why; it tries again every ``no_path_retry_s``.
+No path → the robot stops (never drives blind) and ``explain()["plan"]["reason"]`` says
+why; it tries again every ``no_path_retry_s``. On an unknown map (``grid``), before giving
+that answer it plans once more with the sensed cells very dear instead of lethal
+(``optimistic_plans`` counts these): a sonar's smear closes doors, and the least-blocked way
+is usually such a door, which the cone model opens as the robot sees through it.
 
 Modes: ``grid`` plans on the sensed obstacles only (an unknown map: unseen cells free; the
 frame is the box around start and goal grown by ``frame_margin_m``); ``map`` on the known
@@ -39,6 +42,7 @@ from core.maps.model import Map
 from core.nav.base import Navigator
 from core.plan.costmap import Costmap, Frame, frame_around, frame_of_map, static_layer
 from core.plan.follower import PathFollower
+from core.plan.guard import SpinGuard
 from core.plan.hybrid import HybridParams, plan_hybrid
 from core.plan.layers import ObstacleLayer
 from core.plan.params import PlanParams
@@ -91,6 +95,7 @@ class PlannedNavigator:
         if robot.drive == "ackermann" and params.car_path == "hybrid":
             self._car_radius_m = robot.wheelbase_m / math.tan(robot.max_steering_rad)
         self._hybrid = HybridParams(allow_reverse=False, check_offset_m=robot.body_offset_m)
+        self.guard = SpinGuard(robot)
         self.follower = PathFollower(
             params.lookahead_m, params.lookahead_min_m, params.turn_shorten_deg
         )
@@ -126,6 +131,7 @@ class PlannedNavigator:
         self.replans = 0
         self.failures = 0
         self.recoveries = 0
+        self.optimistic_plans = 0
         self._recoveries_since_progress = 0
         self._best_remaining_m = math.inf
         self._best_time_s = 0.0
@@ -173,6 +179,7 @@ class PlannedNavigator:
             "replans": self.replans,
             "failures": self.failures,
             "recoveries": self.recoveries,
+            "optimistic_plans": self.optimistic_plans,
             "last_replan_why": self.replan_why,
             "plan_length_m": None if path is None else round(path.length_m, 3),
             "remaining_m": None if not math.isfinite(self._remaining_m) else self._remaining_m,
@@ -180,6 +187,8 @@ class PlannedNavigator:
             "way_clear": self._clear,
             "points_m": [] if path is None else [list(p) for p in path.points_m],
             "plan_ms": round(self._plan_ms, 3),
+            "guard_active": self.guard.active,
+            "guard_interventions": self.guard.interventions,
         }
 
     def step(self, observation: Observation) -> Command:
@@ -264,6 +273,23 @@ class PlannedNavigator:
                 self.params.smooth,
                 heuristic_weight=self.params.heuristic_weight,
             )
+        if result.path is None and costmap.sensed_lethal and not costmap.static.any():
+            # No free way on an unknown map: the sonars' smear may have closed a door.
+            # Plan once more with what they sensed as very dear instead of lethal: the
+            # least-blocked way, which the sensors revise as they see through it.
+            dear = np.where(np.isfinite(cost), cost, self.params.sensed_penalty)
+            retry = plan_path(
+                dear,
+                costmap.frame,
+                (pose.x_m, pose.y_m),
+                self._goal,
+                self.params.snap_m,
+                self.params.smooth,
+                heuristic_weight=self.params.heuristic_weight,
+            )
+            if retry.path is not None:
+                result = retry
+                self.optimistic_plans += 1
         self._plan_ms = (time.perf_counter() - t0) * 1e3
         self._planned_at_s = obs.time_s
         self.replans += 1
@@ -367,6 +393,7 @@ class PlannedNavigator:
         command = self.inner.step(
             replace(obs, goal_xy_m=target, following_path=following, plan_clear=self._clear)
         )
+        command = self.guard.check(obs, command)
         self._goal_reached = bool(self.inner.goal_reached and not following)
         return command
 

@@ -212,6 +212,7 @@ export interface PlanOut {
   replans: number;
   failures: number;
   recoveries: number;
+  optimistic_plans: number;
   last_replan_why: string;
   plan_length_m: number | null;
   remaining_m: number | null;
