@@ -46,6 +46,7 @@ class PathFollower:
         self._seg_len = seg
         self._cum: FloatArray = np.concatenate([[0.0], np.cumsum(seg)])
         self._index = 0
+        self._memo: tuple[XY, tuple[int, float, float]] | None = None
 
     @property
     def has_path(self) -> bool:
@@ -56,7 +57,12 @@ class PathFollower:
         return float(self._cum[-1]) if len(self._cum) else 0.0
 
     def _project(self, xy: XY) -> tuple[int, float, float]:
-        """(segment index, arc length at the projection, distance from the path)."""
+        """(segment index, arc length at the projection, distance from the path).
+
+        Asked again for the same point (the carrot and the blocked-path check of one step),
+        it answers from memory: the search would find the same segment."""
+        if self._memo is not None and self._memo[0] == xy:
+            return self._memo[1]
         pts = self.points
         a = pts[:-1]
         d = pts[1:] - a
@@ -69,7 +75,9 @@ class PathFollower:
         lo = max(0, self._index - 2)
         k = lo + int(np.argmin(dist[lo:]))
         self._index = k
-        return k, float(self._cum[k] + t[k] * self._seg_len[k]), float(dist[k])
+        out = (k, float(self._cum[k] + t[k] * self._seg_len[k]), float(dist[k]))
+        self._memo = (xy, out)
+        return out
 
     def point_at(self, s_m: float) -> XY:
         s = min(max(s_m, 0.0), self.length_m)

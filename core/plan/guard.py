@@ -91,10 +91,16 @@ class SpinGuard:
         if xs.size == 0:
             return False
         v, w = command.speed_mps, command.turn_rate_radps
+        reach = np.hypot(xs, ys)
         if abs(v) < p.spin_speed_mps and abs(w) > p.spin_rate_radps:
-            return bool((np.hypot(xs, ys) < self.radius_m).any())
+            return bool((reach < self.radius_m).any())
         if not p.check_moving:
             return False
+        # Only echoes the footprint can reach within the horizon can be hit.
+        near = reach <= self.radius_m + abs(v) * p.horizon_s
+        if not near.any():
+            return False
+        xs, ys = xs[near], ys[near]
         lx, ly = self.half_length_m + p.margin_m, self.half_width_m + p.margin_m
         x = y = th = 0.0
         steps = max(1, round(p.horizon_s / 0.1))

@@ -358,6 +358,17 @@ class PlannedNavigator:
         self._feed_laser(obs)
         xy = (pose.x_m, pose.y_m)
         if not costmap.frame.contains(*xy):
+            if costmap.static.any():
+                # The known map is the frame: a robot outside it cannot be planned for.
+                self.status = "no_path"
+                self.reason = (
+                    f"the robot ({xy[0]:.2f}, {xy[1]:.2f}) is outside the map: set the start "
+                    "(or the robot's pose) inside it"
+                )
+                self._path = None
+                self.follower.set_path(())
+                self.inner.step(replace(obs, in_control=False))
+                return Command.stop()
             # Left the frame (an unknown map larger than the margin): start a new one here.
             self._setup(obs, goal)
             costmap = self._costmap
@@ -408,16 +419,19 @@ class PlannedNavigator:
         step = 0.5 * frame.cell_m
         start = min(self.params.clear_skip_m, length)
         n = max(1, math.ceil((length - start) / step))
-        limit = self.params.trust_cost_max
-        for k in range(n + 1):
-            t = (start + k * (length - start) / n) / length if length > 0 else 1.0
-            r, c = frame.cell_of(xy[0] + t * (target[0] - xy[0]), xy[1] + t * (target[1] - xy[1]))
-            if not frame.inside(r, c):
-                return False
-            v = cost[r, c]
-            if not math.isfinite(v) or v > limit:
-                return False
-        return True
+        # The samples' parameters, in the same arithmetic order as a per-sample loop.
+        if length > 0:
+            t = (start + np.arange(n + 1) * (length - start) / n) / length
+        else:
+            t = np.ones(n + 1)
+        cols = np.floor((xy[0] + t * (target[0] - xy[0]) - frame.origin_xy_m[0]) / frame.cell_m)
+        rows = np.floor((xy[1] + t * (target[1] - xy[1]) - frame.origin_xy_m[1]) / frame.cell_m)
+        r, c = rows.astype(np.intp), cols.astype(np.intp)
+        if (r < 0).any() or (c < 0).any() or (r >= frame.shape[0]).any():
+            return False
+        if (c >= frame.shape[1]).any():
+            return False
+        return bool((cost[r, c] <= self.params.trust_cost_max).all())
 
     def _blocked_ahead(self, costmap: Costmap, xy: XY) -> bool:
         """Whether a sensed obstacle the costmap would count (not explained by the map, not

@@ -136,3 +136,17 @@ def test_the_cars_path_respects_its_turning_radius_and_ends_at_the_goal() -> Non
         h2 = math.atan2(c[1] - b[1], c[0] - b[0])
         turn = abs((h2 - h1 + math.pi) % (2 * math.pi) - math.pi)
         assert turn / max(math.dist(b, c), 1e-9) <= 1.05 / radius + 1e-6
+
+
+def test_a_robot_outside_the_known_map_stops_and_is_told_why() -> None:
+    world = two_door_room()
+    nav = make_planned(make_navigator("bbfh", P3AT), P3AT, "map")
+    nav.reset(world)
+    sim = Simulator(world, P3AT, Pose2D(20.0, 20.0, 0.0))
+    loop = ControlLoop(sim, nav, (8.0, 1.5))
+    for _ in range(5):
+        cycle = loop.cycle()
+        assert cycle.command.is_stop
+    state = nav.plan_state()
+    assert state["status"] == "no_path" and "outside the map" in str(state["reason"])
+    assert nav.costmap is not None and nav.costmap.builds <= 2  # no rebuild every step
