@@ -220,6 +220,8 @@ export interface PlanOut {
   way_clear: boolean;
   points_m: number[][];
   plan_ms: number;
+  guard_active: boolean;
+  guard_interventions: number;
 }
 
 export interface PlannerIn {
