@@ -5,8 +5,9 @@ every controller drives the same plan) and per step:
 
 1. feeds the observation to the obstacle layer (:mod:`core.plan.layers`);
 2. re-plans (:func:`core.plan.search.plan_path` on :class:`core.plan.costmap.Costmap`) when
-   there is no path yet, every ``replan_period_s``, at once when a lethal cell lies on the
-   next ``blocked_check_m`` of the path, or when the robot is ``off_path_m`` from it;
+   there is no path yet, every ``replan_period_s``, at once (but ``replan_min_interval_s``
+   after the last plan at the earliest) when a newly sensed obstacle lies on the next
+   ``blocked_check_m`` of the path, or when the robot is ``off_path_m`` from it;
 3. hands the local controller the carrot (:class:`core.plan.follower.PathFollower`) as its
    goal, with ``Observation.following_path`` set so its escape monitor does not read a goal
    that moves with the robot as "no progress"; near the end of the path the real goal.
