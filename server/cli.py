@@ -470,9 +470,9 @@ def _barn_worlds(specs: Sequence[str] | None) -> list[BarnWorld]:
     for spec in _split(specs, []):
         kind, _, folder = spec.partition(":")
         if kind != "barn":
-            raise UsageError(f"--worlds {spec!r}: expected barn:DIR (or barn for the shared data)")
-        root = Path(folder) if folder else default_barn_dir()
+            raise UsageError(f"--worlds {spec!r}: expected barn:DIR (or barn for the shipped data)")
         try:
+            root = Path(folder) if folder else default_barn_dir()
             worlds.extend(load_barn(root))
         except (FileNotFoundError, ValueError, KeyError) as exc:
             raise UsageError(f"--worlds {spec!r}: {exc}") from None
@@ -623,7 +623,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--workers", type=int, default=1, help="processes to use")
     bench.add_argument("--max-time", type=float, default=300.0)
     bench.add_argument(
-        "--worlds", nargs="+", help="benchmark worlds: barn:DIR (barn alone: the shared sample)"
+        "--worlds", nargs="+", help="benchmark worlds: barn:DIR (barn alone: the shipped sample in data/barn)"
     )
     bench.add_argument(
         "--ray", metavar="ADDRESS", help="run episodes as Ray tasks: auto, or a cluster address"

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from core.bench.episode import EpisodeConfig, EpisodeResult
+from core.datasets import data_dir
 from core.maps.model import Bounds, Goal, Map, Obstacle, StartPose
 
 __all__ = [
@@ -66,8 +67,8 @@ def barn_score(success: bool, time_s: float, optimal_time_s: float) -> float:
 
 
 def default_barn_dir() -> Path:
-    """``../shared/data/barn`` beside the checkout."""
-    return Path(__file__).resolve().parents[3] / "shared" / "data" / "barn"
+    """The shipped BARN sample (``data/barn``, :func:`core.datasets.data_dir`)."""
+    return data_dir("barn")
 
 
 def _read_cylinders(path: Path) -> tuple[Obstacle, ...]:

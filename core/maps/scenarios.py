@@ -1,6 +1,7 @@
 """The real-world test scenarios: maps imported from ``worlds/`` with their start and goal.
 
-``data_dir`` is the shared data folder holding ``worlds/scenarios.json`` (see that folder's
+``data_dir`` is a data folder holding ``worlds/scenarios.json`` (the shipped one:
+:func:`core.datasets.data_dir`) (see that folder's
 README). Each scenario entry names a ``map_file`` in ``worlds/`` and gives ``start_xy_m`` and
 ``goal_xy_m`` in that map's world frame (metres). Bitmaps are imported at the entry's
 ``size_m``; ARIA ``.map`` files carry their own scale, so ``size_m`` is ignored for them and may

@@ -13,17 +13,15 @@ import pytest
 from core.bench.barn import BARN_PROTOCOL, barn_score, barn_table, load_barn
 from core.bench.episode import EpisodeConfig, run_episode
 from core.bench.runner import attach_references, make_barn_jobs, make_jobs, run_job, summarise
+from core.datasets import data_dir
 from core.maps import load_map
 from core.nav.registry import make_navigator
 from core.robots import load_robot
 from core.sim import SimConfig
 from server.cli import main
 
-BARN_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "barn"
+BARN_DIR = data_dir("barn")
 MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"
-needs_barn = pytest.mark.skipif(
-    not (BARN_DIR / "index.csv").is_file(), reason=f"BARN sample not found at {BARN_DIR}"
-)
 
 
 def test_barn_score_clips_time_between_two_and_eight_optimal_times():
@@ -33,7 +31,6 @@ def test_barn_score_clips_time_between_two_and_eight_optimal_times():
     assert barn_score(True, 99.0, 5.0) == pytest.approx(1.0 / 8.0)
 
 
-@needs_barn
 def test_barn_worlds_are_discs_with_the_protocol_start_and_goal():
     worlds = load_barn(BARN_DIR)
     assert len(worlds) == 25
@@ -50,7 +47,6 @@ def test_barn_worlds_are_discs_with_the_protocol_start_and_goal():
         assert 0.0 <= w.dwa_score <= 0.5 and w.optimal_time_s > 0
 
 
-@needs_barn
 def test_barn_protocol_ends_within_one_metre_and_scores_the_run():
     world = load_barn(BARN_DIR, [36])[0]
     jobs = attach_references(make_barn_jobs([world], ["p3at"], ["crbc"], ["none"], 1))
@@ -70,7 +66,6 @@ def test_barn_protocol_ends_within_one_metre_and_scores_the_run():
     assert summarise([res])["crbc"]["barn_score"] == pytest.approx(res.barn_score, abs=1e-4)
 
 
-@needs_barn
 def test_end_on_collision_stops_at_the_first_contact():
     # VFH on the P3-AT touches a cylinder of BARN world 24 about 19 s in.
     m = load_barn(BARN_DIR, [24])[0].world_map
@@ -113,7 +108,6 @@ def test_spl_is_zero_on_failure_and_references_are_planned_once_per_scenario():
     assert res.to_json()["spl"] == 0.0 and "barn_score" not in res.to_json()
 
 
-@needs_barn
 def test_cli_bench_on_barn_prints_the_summary_keys(tmp_path, capsys):
     sample = tmp_path / "barn"
     sample.mkdir()

@@ -5,18 +5,14 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import pytest
-
 from core.bench.barn import load_barn
 from core.bench.report import ReportOptions, write_report
 from core.bench.runner import attach_references, make_barn_jobs, run_jobs, summarise
+from core.datasets import data_dir
 
-BARN_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "barn"
+BARN_DIR = data_dir("barn")
 
 
-@pytest.mark.skipif(
-    not (BARN_DIR / "index.csv").is_file(), reason=f"BARN sample not found at {BARN_DIR}"
-)
 def test_report_links_existing_plots_and_puts_barn_beside_dwa(tmp_path):
     worlds = load_barn(BARN_DIR, [36, 72])
     jobs = attach_references(

@@ -13,11 +13,12 @@ import scipy.io
 from scipy.spatial.transform import Rotation
 
 from core.bench.loc_bench import path_crlb_m
+from core.datasets import data_dir
 from core.loc.rssi import crlb_static_position
 from core.loc.synthetic import thesis_access_points
 from server.cli import main
 
-BROAD = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "broad"
+BROAD = data_dir("broad")
 AXIS_KEYS = {"rmse_m", "mae_m", "thesis_metric", "thesis_reported"}
 ORIENT_KEYS = {"trial", "filter", "total_rmse_deg", "heading_rmse_deg", "inclination_rmse_deg"}
 
@@ -128,8 +129,6 @@ def test_orient_bench_on_a_broad_excerpt(
 ) -> None:
     pytest.importorskip("ahrs", reason="the Madgwick reference needs the bench extra (ahrs)")
     source = BROAD / "10_undisturbed_slow_translation_A.mat"
-    if not source.exists():
-        pytest.skip(f"BROAD data not found at {source} (it lives beside the checkout)")
     raw = scipy.io.loadmat(str(source))
     n = int(90 * float(np.asarray(raw["sampling_rate"]).reshape(-1)[0]))  # the first 90 s
     keys = ("imu_acc", "imu_gyr", "imu_mag", "opt_quat", "movement")

@@ -1,7 +1,7 @@
 """Attitude filter on real IMU data with optical ground truth (BROAD benchmark trials).
 
 The data (CC-BY-4.0, Laidig et al., Data 6(7), 2021) lives beside the checkout in
-../shared/data/broad; the tests skip when it is absent. Sensor frame FLU with the accelerometer
+the shipped data/broad. Sensor frame FLU with the accelerometer
 reading the specific force; our e-compass works in body FRD with +g on z when flat, so
 accel_FRD = (-f_x, f_y, f_z), gyro and mag = diag(1, -1, -1) · FLU. Ground truth is ENU ← FLU:
 R_enu_flu = A R_ned_frd B with A = [[0,1,0],[1,0,0],[0,0,-1]], B = diag(1, -1, -1).
@@ -17,12 +17,12 @@ test fast.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from core.datasets import data_dir
 from core.loc.ecompass import rotation_ned_to_body
 from core.loc.orientation import (
     AngleKalmanParams,
@@ -32,7 +32,7 @@ from core.loc.orientation import (
     OrientationFilterParams,
 )
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "broad"
+DATA = data_dir("broad")
 DECIMATE = 2
 A = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 B = np.diag([1.0, -1.0, -1.0])
@@ -40,8 +40,6 @@ B = np.diag([1.0, -1.0, -1.0])
 
 def _load(trial: str) -> dict[str, np.ndarray]:
     path = DATA / f"{trial}.mat"
-    if not path.exists():
-        pytest.skip(f"BROAD data not found at {path} (it lives beside the checkout in ../shared)")
     import scipy.io
 
     raw = scipy.io.loadmat(str(path))

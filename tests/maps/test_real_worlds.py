@@ -1,24 +1,19 @@
-"""The real maps in ../shared/data/worlds (Stage bitmaps and an ARIA map), when present."""
+"""The real maps in data/worlds (Stage bitmaps and an ARIA map)."""
 
 from __future__ import annotations
 
 import json
 import math
 import time
-from pathlib import Path
 from typing import Any
 
 import pytest
 
+from core.datasets import data_dir
 from core.maps import Map, import_aria_map, import_stage_bitmap, load_real_scenarios, validate_map
 
-DATA_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data"
+DATA_DIR = data_dir()
 WORLDS = DATA_DIR / "worlds"
-
-pytestmark = pytest.mark.skipif(
-    not (WORLDS / "scenarios.json").is_file(),
-    reason=f"real map data not found at {WORLDS} (shared data lives beside the checkout)",
-)
 
 
 def _entries() -> list[dict[str, Any]]:

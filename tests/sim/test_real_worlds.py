@@ -1,4 +1,4 @@
-"""Real robot maps (Stage bitmaps, an ARIA office) from ../shared/data: geometry and driving.
+"""Real robot maps (Stage bitmaps, an ARIA office) from the shipped data/: geometry and driving.
 
 The published scenario table gives each start's and goal's clearance, computed outside this
 project on the raster; the simulator's own geometry must agree to within a pixel.
@@ -9,29 +9,21 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from pathlib import Path
 from typing import Any
 
 import pytest
 
+from core.datasets import data_dir
 from core.maps.loader import load_map
 from core.maps.model import Map
 from core.robots import RobotSpec
 from core.sim import ClearanceProbe, Simulator
 from core.types import Command, Pose2D
 
-# parents[2] is the checkout (tests/sim/ is one level down); shared/ sits beside it.
-DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "worlds"
-
-pytestmark = pytest.mark.skipif(
-    not (DATA / "scenarios.json").is_file(),
-    reason=f"shared test data not found at {DATA} (it sits beside the checkout)",
-)
+DATA = data_dir("worlds")
 
 
 def _scenarios() -> list[dict[str, Any]]:
-    if not (DATA / "scenarios.json").is_file():
-        return []
     scenarios: list[dict[str, Any]] = json.loads((DATA / "scenarios.json").read_text())["scenarios"]
     return scenarios
 

@@ -1,0 +1,31 @@
+"""Where nfnav's shipped data sets live (``data/`` of the project; see its README).
+
+:func:`data_dir` answers ``$NFNAV_DATA`` when it is set (another copy of the same layout),
+else the ``data/`` folder beside ``core/`` in a source tree. A missing set raises
+:class:`FileNotFoundError` naming the folder it looked in and how to point nfnav elsewhere.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+__all__ = ["DATA_SETS", "data_dir"]
+
+DATA_SETS = ("barn", "broad", "worlds")
+
+
+def data_dir(name: str | None = None) -> Path:
+    """The data folder, or one data set's folder (``barn``, ``broad``, ``worlds``)."""
+    if name is not None and name not in DATA_SETS:
+        raise ValueError(f"unknown data set {name!r}: choose one of {', '.join(DATA_SETS)}")
+    env = os.environ.get("NFNAV_DATA")
+    root = Path(env) if env else Path(__file__).resolve().parents[1] / "data"
+    folder = root if name is None else root / name
+    if not folder.is_dir():
+        where = "NFNAV_DATA" if env else "the project's data/ folder"
+        raise FileNotFoundError(
+            f"{folder}: no such data folder (from {where}); set NFNAV_DATA to a folder "
+            f"holding {', '.join(DATA_SETS)}"
+        )
+    return folder
