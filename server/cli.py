@@ -623,7 +623,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--workers", type=int, default=1, help="processes to use")
     bench.add_argument("--max-time", type=float, default=300.0)
     bench.add_argument(
-        "--worlds", nargs="+", help="benchmark worlds: barn:DIR (barn alone: the shipped sample in data/barn)"
+        "--worlds",
+        nargs="+",
+        help="benchmark worlds: barn:DIR (barn alone: the shipped sample in data/barn)",
     )
     bench.add_argument(
         "--ray", metavar="ADDRESS", help="run episodes as Ray tasks: auto, or a cluster address"
