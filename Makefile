@@ -29,7 +29,8 @@ demo: $(STAMP)
 	$(BIN)/nfnav run --map $(MAP) --robot p3at --plot $(PLOT)
 	@echo "trajectory plot written to $(PLOT)"
 
-# The web client: dependencies from the committed lock file, built into web/dist.
+# The web client: dependencies from the committed lock file, built into server/web_dist
+# (package data, so the wheel carries the console).
 $(WEB_DEPS): web/package.json web/package-lock.json
 	cd web && npm ci --no-audit --no-fund
 	touch $(WEB_DEPS)
@@ -56,7 +57,7 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy core server
 
-pytest: $(STAMP)
+pytest: $(STAMP) web
 	$(BIN)/python -m pytest -n 2 -q
 
 test: lint typecheck pytest web-check e2e

@@ -5,13 +5,15 @@ for ``backend="p3at"``; navigator from ``core.nav.registry``; control loop) and 
 run-loop task with the app's lifespan.
 Errors of :mod:`server.errors` become ``{"type": "error", "detail": ...}`` with their
 status code. With ``settings.viser`` the 3D view (:mod:`server.viser_view`) runs for the
-app's lifetime too. The built web client (``web/dist``), when present, is served at ``/``.
+app's lifetime too. The built web client (``server/web_dist``, built from ``web/``), when
+present, is served at ``/``.
 """
 
 from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +45,8 @@ __all__ = [
 
 
 def default_web_dir() -> Path:
-    return Path(__file__).resolve().parents[1] / "web" / "dist"
+    """The built web app: package data of :mod:`server` (``web/`` builds into it)."""
+    return Path(str(resources.files("server") / "web_dist"))
 
 
 def resolve_map_spec(spec: str) -> Map:

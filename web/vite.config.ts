@@ -1,9 +1,10 @@
 import { defineConfig } from "vite";
 
-// Built into web/dist, which the FastAPI app serves at "/".
+// Built into server/web_dist (package data of the server, so the wheel carries it), which
+// the FastAPI app serves at "/".
 export default defineConfig({
   base: "./",
-  build: { outDir: "dist", emptyOutDir: true, chunkSizeWarningLimit: 1000 },
+  build: { outDir: "../server/web_dist", emptyOutDir: true, chunkSizeWarningLimit: 1000 },
   server: {
     proxy: {
       "/api": "http://127.0.0.1:8000",

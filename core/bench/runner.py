@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
+from importlib import resources
 from pathlib import Path
 from typing import cast
 
@@ -291,7 +292,9 @@ def profile(
 
 
 def default_maps_dir() -> Path:
-    return Path(__file__).resolve().parents[2] / "maps"
+    """The built-in worlds: package data of :mod:`core.maps` (``maps/`` in a checkout is a
+    link to the same folder), so an installed wheel finds them from any folder."""
+    return Path(str(resources.files("core.maps") / "builtin"))
 
 
 def with_sensors(jobs: Sequence[Job], sensors: Sequence[str]) -> list[Job]:

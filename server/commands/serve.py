@@ -70,7 +70,7 @@ def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from core.drivers.errors import DriverError
-    from server.app import create_app
+    from server.app import create_app, default_web_dir
     from server.settings import SettingsError, load_settings
 
     flags: dict[str, object] = {
@@ -148,6 +148,15 @@ def _serve(args: argparse.Namespace) -> int:
         print(f"map {session.map.name}, speed {settings.speed_label}", flush=True)
     if settings.viser:
         print(f"3D view: {url}view3d/ (viser on loopback, through the console)", flush=True)
+    web_dir = settings.web_dir or default_web_dir()
+    if not (web_dir / "index.html").is_file():
+        print(
+            f"nfnav: note: the console's web app is not built ({web_dir} has no index.html); "
+            "the REST and websocket API run, the page does not. In a source checkout run "
+            "`make web` (or: cd web && npm ci && npm run build)",
+            file=sys.stderr,
+            flush=True,
+        )
     config = uvicorn.Config(app, log_level="warning", ws="websockets-sansio")
     uvicorn.Server(config).run(sockets=[sock])
     return 0
