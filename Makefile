@@ -11,7 +11,7 @@ CHROMIUM ?= /usr/bin/chromium
 SUDO   := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 WEB_DEPS := web/node_modules/.package-lock.json
 
-.PHONY: run demo test lint typecheck pytest bench clean web web-check browser e2e
+.PHONY: run demo test lint typecheck pytest bench clean web web-check browser e2e avr
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -47,6 +47,14 @@ browser:
 	@test -x $(CHROMIUM) || ($(SUDO) apt-get update && $(SUDO) apt-get install -y chromium)
 	@test -x $(CHROMIUM)
 
+# Debian's AVR toolchain, so the sensor hub's sketch compiles in the test suite (a missing
+# toolchain that cannot be installed fails the build, never a skip).
+ARDUINO_AVR := /usr/share/arduino/hardware/arduino/avr
+
+avr:
+	@(command -v avr-gcc >/dev/null && test -d $(ARDUINO_AVR)) || ($(SUDO) apt-get update && $(SUDO) apt-get install -y gcc-avr avr-libc arduino-core-avr)
+	@command -v avr-gcc >/dev/null && test -d $(ARDUINO_AVR)
+
 e2e: $(STAMP) web browser
 	cd web && NFNAV_CHROMIUM=$(CHROMIUM) npm run e2e
 
@@ -57,7 +65,7 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy core server
 
-pytest: $(STAMP) web
+pytest: $(STAMP) web avr
 	$(BIN)/python -m pytest -n 2 -q
 
 test: lint typecheck pytest web-check e2e
