@@ -1,7 +1,8 @@
 """Obstacle layers: what the sensors say is occupied, on the costmap's frame.
 
 Every layer offers :class:`ObstacleLayer`: ``reset(frame)`` (a new frame, nothing seen),
-``update(observation)``, ``occupied()`` (a boolean array on the frame) and
+``update(observation)`` (every range sensor the observation carries: sonar, and the laser
+when there is one), ``occupied()`` (a boolean array on the frame) and
 ``clear_disc(x, y, r)`` (the recovery behaviour "clear the costmap near the robot").
 
 :class:`HistogramLayer` is the thesis's certainty grid (:class:`core.nav.grid.CertaintyGrid`
@@ -21,7 +22,7 @@ from core.nav.grid import CertaintyGrid, GridParams
 from core.nav.sonar_grid import SonarGridUpdater, SonarRing
 from core.plan.costmap import Frame
 from core.robots import RobotSpec
-from core.types import BoolArray, FloatArray, Observation
+from core.types import BoolArray, Observation
 
 __all__ = ["HistogramLayer", "ObstacleLayer"]
 
@@ -86,28 +87,6 @@ class HistogramLayer:
         if r0 < r1 and c0 < c1:
             out[r0:r1, c0:c1] = g.cells[r0 - dr : r1 - dr, c0 - dc : c1 - dc] >= self.certainty_min
         return out
-
-    def add_beams(
-        self,
-        origins_x_m: FloatArray,
-        origins_y_m: FloatArray,
-        headings_rad: FloatArray,
-        ranges_m: FloatArray,
-        half_angle_rad: float,
-        max_range_m: float,
-        *,
-        trusted_to_m: float | None = None,
-    ) -> None:
-        """Laser beams into the histogram (axis only, as its sonar beams)."""
-        r = np.where(ranges_m >= max_range_m, np.inf, ranges_m)
-        self.grid.sweep(
-            origins_x_m,
-            origins_y_m,
-            np.cos(headings_rad),
-            np.sin(headings_rad),
-            r,
-            self.updater.ring.min_range_m,
-        )
 
     def changed_bounds(self) -> bool:
         """The grid recentres and decays on its own: always the whole frame."""

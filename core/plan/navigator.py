@@ -201,30 +201,6 @@ class PlannedNavigator:
             return Command.stop()
 
     # -- internals ------------------------------------------------------------------------
-    def _feed_laser(self, obs: Observation) -> None:
-        """The laser's beams into the obstacle layer (a narrow cone, trusted to its range)."""
-        ranges = obs.laser_ranges_m
-        angles = obs.laser_angles_rad
-        add = getattr(self.layer, "add_beams", None)
-        if ranges is None or angles is None or add is None or obs.laser_max_range_m <= 0.0:
-            return
-        pose = obs.pose
-        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
-        mx, my = obs.laser_origin_m
-        n = len(ranges)
-        ox = np.full(n, pose.x_m + c * mx - s * my)
-        oy = np.full(n, pose.y_m + s * mx + c * my)
-        step = abs(float(angles[1] - angles[0])) if n > 1 else math.radians(1.0)
-        add(
-            ox,
-            oy,
-            pose.heading_rad + np.asarray(angles),
-            np.asarray(ranges),
-            0.5 * step,
-            obs.laser_max_range_m,
-            trusted_to_m=obs.laser_max_range_m,
-        )
-
     def _warm_up(self) -> None:
         """Load (or compile) the layer's, search's and smoother's kernels on a tiny grid:
         numba does that on first use, which would otherwise stall the first control cycle
@@ -356,7 +332,6 @@ class PlannedNavigator:
         costmap = self._costmap
         assert costmap is not None
         self.layer.update(obs)
-        self._feed_laser(obs)
         xy = (pose.x_m, pose.y_m)
         if not costmap.frame.contains(*xy):
             if costmap.static.any():

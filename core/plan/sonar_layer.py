@@ -237,7 +237,9 @@ class SonarOccupancyLayer:
 
     # -- updates --------------------------------------------------------------------------
     def update(self, obs: Observation) -> None:
-        """Add the observation's fresh readings at or above the sonar's minimum range."""
+        """Add the observation's fresh sonar readings at or above the sonar's minimum range,
+        and its laser scan when it carries one (:meth:`add_beams`, a cone of half a beam
+        step, trusted to the laser's range)."""
         ranges = np.ascontiguousarray(obs.sonar_ranges_m, dtype=np.float64)
         fresh = np.ascontiguousarray(obs.sonar_fresh, dtype=np.bool_)
         n = self._mounts.shape[0]
@@ -250,6 +252,26 @@ class SonarOccupancyLayer:
         pose[0], pose[1], pose[2] = obs.pose.x_m, obs.pose.y_m, obs.pose.heading_rad
         sensor = (robot.sonar_min_range_m, self._half_angle_rad, robot.sonar_max_range_m)
         self._run(pose, self._mounts, ranges, fresh, *sensor)
+        self._add_laser(obs)
+
+    def _add_laser(self, obs: Observation) -> None:
+        ranges, angles = obs.laser_ranges_m, obs.laser_angles_rad
+        if ranges is None or angles is None or obs.laser_max_range_m <= 0.0:
+            return
+        pose = obs.pose
+        c, s = math.cos(pose.heading_rad), math.sin(pose.heading_rad)
+        mx, my = obs.laser_origin_m
+        n = len(ranges)
+        step = abs(float(angles[1] - angles[0])) if n > 1 else math.radians(1.0)
+        self.add_beams(
+            np.full(n, pose.x_m + c * mx - s * my),
+            np.full(n, pose.y_m + s * mx + c * my),
+            pose.heading_rad + np.asarray(angles),
+            np.asarray(ranges),
+            0.5 * step,
+            obs.laser_max_range_m,
+            trusted_to_m=obs.laser_max_range_m,
+        )
 
     def add_beams(
         self,

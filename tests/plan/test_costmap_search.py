@@ -12,6 +12,7 @@ from core.plan._search_kernel import COMPILED, astar_cost
 from core.plan.costmap import Costmap, Frame, frame_of_map, static_layer
 from core.plan.params import load_plan_params
 from core.plan.search import plan_path
+from core.types import Observation
 
 PARAMS = load_plan_params()
 SQRT2 = math.sqrt(2.0)
@@ -239,3 +240,67 @@ def test_the_histogram_layer_clears_a_disc_and_answers_for_a_neighbourhood() -> 
     assert occ[fr, fc] and occ.sum() == 1
     layer.clear_disc(0.9, 0.0, 0.3)
     assert not layer.occupied_within(1.2, 0.0, 0.3)
+
+
+def _laser_only_observation(echo_m: float) -> Observation:
+    from core.types import Pose2D
+
+    # A one-beam scan straight ahead: no neighbouring beam clears the echo's cell, so each
+    # feed of the scan into a layer shows as one more increment there.
+    angles = np.zeros(1)
+    ranges = np.array([echo_m])
+    return Observation(
+        0.0,
+        Pose2D(0.0, 0.0, 0.0),
+        np.full(16, 5.0),
+        np.zeros(16, dtype=bool),
+        None,
+        laser_ranges_m=ranges,
+        laser_angles_rad=angles,
+        laser_origin_m=(0.16, 0.0),
+        laser_max_range_m=8.0,
+    )
+
+
+def test_each_layer_takes_the_laser_once_through_its_own_update() -> None:
+    from core.plan.factory import make_layer
+    from core.plan.layers import HistogramLayer
+    from core.plan.sonar_layer import SonarOccupancyLayer
+    from core.robots import load_robot
+
+    p3at = load_robot("p3at")
+    frame = Frame((-5.0, -5.0), (100, 100), 0.1)
+    obs = _laser_only_observation(2.0)
+    echo_xy = (0.16 + 2.0, 0.0)
+    histogram = make_layer(p3at, "histogram")
+    assert isinstance(histogram, HistogramLayer)
+    histogram.reset_frame(frame)
+    histogram.update(obs)
+    r, c = histogram.grid.cell_of(*echo_xy)
+    assert histogram.grid.cells[r, c] == 1.0  # one increment per update, not two
+    cone = make_layer(p3at, "cone")
+    assert isinstance(cone, SonarOccupancyLayer)
+    cone.reset_frame(frame)
+    cone.update(obs)
+    fr, fc = frame.cell_of(*echo_xy)
+    assert cone.log_odds[fr - 1 : fr + 2, fc - 1 : fc + 2].max() > 0.0
+    near = frame.cell_of(1.0, 0.0)
+    assert cone.log_odds[near] < 0.0  # seen free on the way to the echo
+
+
+def test_the_planned_navigator_feeds_the_laser_into_its_layer_once_per_step() -> None:
+    from dataclasses import replace
+
+    from core.nav.registry import make_navigator
+    from core.plan.factory import make_planned
+    from core.plan.layers import HistogramLayer
+    from core.robots import load_robot
+
+    p3at = load_robot("p3at")
+    nav = make_planned(make_navigator("bbfh", p3at), p3at, "grid", beam_model="histogram")
+    nav.reset(None)
+    nav.step(replace(_laser_only_observation(2.0), goal_xy_m=(4.0, 0.0)))
+    layer = nav.layer
+    assert isinstance(layer, HistogramLayer)
+    r, c = layer.grid.cell_of(0.16 + 2.0, 0.0)
+    assert layer.grid.cells[r, c] == 1.0
