@@ -199,13 +199,3 @@ class Costmap:
         inner = (slice(o[0] - i[0], o[1] - i[0]), slice(p[0] - j[0], p[1] - j[0]))
         self._sensed_cost[out] = part[inner]
         self.cost[out] = np.maximum(self._static_cost[out], part[inner])
-
-    @property
-    def static_cost(self) -> FloatArray:
-        """The known map's layer alone, inflated (all ones without a map)."""
-        return self._static_cost
-
-    def lethal(self, x_m: float, y_m: float) -> bool:
-        """Whether the point lies on a lethal cell of the last :meth:`build`."""
-        r, c = self.frame.cell_of(x_m, y_m)
-        return self.frame.inside(r, c) and not math.isfinite(self.cost[r, c])

@@ -238,32 +238,23 @@ class PlannedNavigator:
         assert costmap is not None and self._goal is not None
         t0 = time.perf_counter()
         cost = costmap.build(self.layer.occupied(), self.layer.changed_bounds())
-        pose = obs.pose
+        pose, goal, p = obs.pose, self._goal, self.params
+
+        def grid_path(on: FloatArray) -> PlanResult:
+            start = (pose.x_m, pose.y_m)
+            weight = p.heuristic_weight
+            return plan_path(
+                on, costmap.frame, start, goal, p.snap_m, p.smooth, heuristic_weight=weight
+            )
+
         result = self._car_path(cost, costmap, obs) if self._car_radius_m else None
         if result is None:
-            result = plan_path(
-                cost,
-                costmap.frame,
-                (pose.x_m, pose.y_m),
-                self._goal,
-                self.params.snap_m,
-                self.params.smooth,
-                heuristic_weight=self.params.heuristic_weight,
-            )
+            result = grid_path(cost)
         if result.path is None and costmap.sensed_lethal and not costmap.static.any():
             # No free way on an unknown map: the sonars' smear may have closed a door.
             # Plan once more with what they sensed as very dear instead of lethal: the
             # least-blocked way, which the sensors revise as they see through it.
-            dear = np.where(np.isfinite(cost), cost, self.params.sensed_penalty)
-            retry = plan_path(
-                dear,
-                costmap.frame,
-                (pose.x_m, pose.y_m),
-                self._goal,
-                self.params.snap_m,
-                self.params.smooth,
-                heuristic_weight=self.params.heuristic_weight,
-            )
+            retry = grid_path(np.where(np.isfinite(cost), cost, p.sensed_penalty))
             if retry.path is not None:
                 result = retry
                 self.optimistic_plans += 1
@@ -343,8 +334,7 @@ class PlannedNavigator:
                 )
                 self._path = None
                 self.follower.set_path(())
-                self.inner.step(replace(obs, in_control=False))
-                return Command.stop()
+                return self._hold(obs)
             # Left the frame (an unknown map larger than the margin): start a new one here.
             self._setup(obs, goal)
             costmap = self._costmap
@@ -362,15 +352,12 @@ class PlannedNavigator:
         if self._path is None or not self.follower.has_path:
             self._carrot = None
             self._remaining_m = math.nan
-            # Keep the local controller's grid current, but send nothing: no blind driving.
-            self.inner.step(replace(obs, in_control=False))
-            return Command.stop()
+            return self._hold(obs)
         carrot = self.follower.carrot(xy)
         self._remaining_m = carrot.remaining_m
         self._watch_progress(obs, carrot.remaining_m)
         if self.status == "stuck":
-            self.inner.step(replace(obs, in_control=False))
-            return Command.stop()
+            return self._hold(obs)
         if carrot.at_end:
             target, following = goal, False
         else:
@@ -383,6 +370,12 @@ class PlannedNavigator:
         command = self.guard.check(obs, command)
         self._goal_reached = bool(self.inner.goal_reached and not following)
         return command
+
+    def _hold(self, obs: Observation) -> Command:
+        """Stop, keeping the local controller's grid current (it steps, marked not in
+        control, and its command is not sent): no blind driving without a plan."""
+        self.inner.step(replace(obs, in_control=False))
+        return Command.stop()
 
     def _way_clear(self, costmap: Costmap, xy: XY, target: XY) -> bool:
         """Whether the straight way from the robot to ``target`` keeps the robot's width

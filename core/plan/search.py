@@ -45,7 +45,6 @@ class Path:
 class PlanResult:
     path: Path | None
     reason: str = ""
-    expansions_cap_hit: bool = False
 
 
 def _nearest_passable(
