@@ -24,7 +24,6 @@ checks it).
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from itertools import repeat
 from typing import Any
@@ -33,6 +32,7 @@ import numpy as np
 import pymunk
 
 from core.robots import LaserSpec
+from core.sim.rays import place_rays
 from core.sim.world import OBSTACLE_CATEGORY
 from core.types import BoolArray, FloatArray
 
@@ -133,18 +133,7 @@ class LaserRig:
         return self._fast
 
     def _place_rays(self, x_m: float, y_m: float, heading_rad: float) -> None:
-        c = math.cos(heading_rad)
-        s = math.sin(heading_rad)
-        rot = self._rotation
-        rot[0, 0] = rot[2, 2] = c
-        rot[0, 1] = rot[2, 3] = s
-        rot[1, 0] = rot[3, 2] = -s
-        rot[1, 1] = rot[3, 3] = c
-        shift = self._shift
-        shift[0] = shift[2] = x_m
-        shift[1] = shift[3] = y_m
-        np.matmul(self._local, rot, out=self._points)
-        self._points += shift
+        place_rays(self._local, self._rotation, self._shift, self._points, x_m, y_m, heading_rad)
 
     def _alphas_cffi(self) -> FloatArray:
         assert _lib is not None

@@ -24,6 +24,7 @@ import numpy as np
 import pymunk
 
 from core.robots import RobotSpec
+from core.sim.rays import place_rays
 from core.sim.world import OBSTACLE_CATEGORY
 from core.types import BoolArray, FloatArray
 
@@ -121,18 +122,7 @@ class SonarRig:
         return self._fast
 
     def _place_rays(self, x_m: float, y_m: float, heading_rad: float) -> None:
-        c = math.cos(heading_rad)
-        s = math.sin(heading_rad)
-        rot = self._rotation
-        rot[0, 0] = rot[2, 2] = c
-        rot[0, 1] = rot[2, 3] = s
-        rot[1, 0] = rot[3, 2] = -s
-        rot[1, 1] = rot[3, 3] = c
-        shift = self._shift
-        shift[0] = shift[2] = x_m
-        shift[1] = shift[3] = y_m
-        np.matmul(self._local, rot, out=self._points)
-        self._points += shift
+        place_rays(self._local, self._rotation, self._shift, self._points, x_m, y_m, heading_rad)
 
     def _nearest_cffi(
         self, beams: Sequence[int], want_normals: bool
