@@ -17,34 +17,9 @@ from core.nav.astar import (
 )
 from core.nav.grid import CertaintyGrid, GridParams
 from core.robots import load_robot
+from tests.grid_reference import shortest_cells
 
 SQRT2 = math.sqrt(2.0)
-
-
-def dijkstra_all(occ: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """Cost to every cell by repeated relaxation over the same moves (no corner cutting)."""
-    rows, cols = occ.shape
-    dist = np.full(occ.shape, math.inf)
-    dist[start] = 0.0
-    changed = True
-    while changed:
-        changed = False
-        for r in range(rows):
-            for c in range(cols):
-                if occ[r, c] or dist[r, c] == math.inf:
-                    continue
-                for dr in (-1, 0, 1):
-                    for dc in (-1, 0, 1):
-                        nr, nc = r + dr, c + dc
-                        if (dr, dc) == (0, 0) or not (0 <= nr < rows and 0 <= nc < cols):
-                            continue
-                        if occ[nr, nc] or (dr and dc and (occ[r + dr, c] or occ[r, c + dc])):
-                            continue
-                        new = dist[r, c] + (SQRT2 if dr and dc else 1.0)
-                        if new < dist[nr, nc] - 1e-12:
-                            dist[nr, nc] = new
-                            changed = True
-    return dist
 
 
 def path_cost(path: list[tuple[int, int]], occ: np.ndarray) -> float:
@@ -65,7 +40,7 @@ def test_astar_matches_brute_force_dijkstra_on_random_grids(seed: int) -> None:
     occ = rng.random((9, 11)) < 0.3
     occ[0, 0] = occ[8, 10] = False
     grid = OccupancyGrid(occ)
-    truth = dijkstra_all(occ, (0, 0))
+    truth = shortest_cells(occ, (0, 0))
     for goal in [(8, 10), (4, 5), (0, 10), (8, 0)]:
         if occ[goal]:
             continue

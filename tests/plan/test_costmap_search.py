@@ -13,44 +13,9 @@ from core.plan.costmap import Costmap, Frame, frame_of_map, static_layer
 from core.plan.params import load_plan_params
 from core.plan.search import plan_path
 from core.types import Observation
+from tests.grid_reference import cheapest_costs
 
 PARAMS = load_plan_params()
-SQRT2 = math.sqrt(2.0)
-
-
-def dijkstra(cost: np.ndarray, start: tuple[int, int]) -> np.ndarray:
-    """Cheapest cost to every cell by relaxation over the kernel's moves and edge costs."""
-    rows, cols = cost.shape
-    dist = np.full(cost.shape, math.inf)
-    dist[start] = 0.0
-    changed = True
-    while changed:
-        changed = False
-        for r in range(rows):
-            for c in range(cols):
-                if not math.isfinite(dist[r, c]):
-                    continue
-                for dr in (-1, 0, 1):
-                    for dc in (-1, 0, 1):
-                        nr, nc = r + dr, c + dc
-                        if (dr, dc) == (0, 0) or not (0 <= nr < rows and 0 <= nc < cols):
-                            continue
-                        if not math.isfinite(cost[nr, nc]):
-                            continue
-                        if (
-                            dr
-                            and dc
-                            and not (
-                                math.isfinite(cost[r + dr, c]) and math.isfinite(cost[r, c + dc])
-                            )
-                        ):
-                            continue
-                        step = SQRT2 if dr and dc else 1.0
-                        new = dist[r, c] + step * 0.5 * (cost[r, c] + cost[nr, nc])
-                        if new < dist[nr, nc] - 1e-12:
-                            dist[nr, nc] = new
-                            changed = True
-    return dist
 
 
 @settings(max_examples=40, deadline=None)
@@ -60,7 +25,7 @@ def test_astar_is_optimal_against_brute_force_dijkstra(seed: int) -> None:
     cost = 1.0 + 3.0 * rng.random((9, 11))
     cost[rng.random((9, 11)) < 0.25] = np.inf
     cost[0, 0] = cost[8, 10] = 1.0
-    best = dijkstra(cost, (0, 0))[8, 10]
+    best = cheapest_costs(cost, (0, 0))[8, 10]
     cells, total = astar_cost(cost, 0, 0, 8, 10, 10**6)
     if not math.isfinite(best):
         assert cells.shape[0] == 0 and total == math.inf
@@ -216,7 +181,7 @@ def test_weighted_search_bounds_the_cost_and_weight_one_is_optimal() -> None:
     cost = 1.0 + 2.0 * rng.random((40, 40))
     cost[rng.random((40, 40)) < 0.2] = np.inf
     cost[0, 0] = cost[39, 39] = 1.0
-    best = dijkstra(cost, (0, 0))[39, 39]
+    best = cheapest_costs(cost, (0, 0))[39, 39]
     _, exact = astar_cost(cost, 0, 0, 39, 39, 10**6, 1.0)
     _, weighted = astar_cost(cost, 0, 0, 39, 39, 10**6, 1.5)
     assert exact == pytest.approx(best)
