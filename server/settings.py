@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import cast, get_args
 
+from core.plan.navigator import PLANNER_MODES
 from core.sim.config import SensorSet
 
 __all__ = [
@@ -230,8 +231,8 @@ def load_settings(
 def _planner_setting(value: object) -> str:
     """The planner: none, grid or map (the default: the console always has a map)."""
     text = str(value or "map")
-    if text not in ("none", "grid", "map"):
-        raise SettingsError(f"planner {text!r}: choose none, grid or map")
+    if text not in PLANNER_MODES:
+        raise SettingsError(f"planner {text!r}: choose {', '.join(PLANNER_MODES)}")
     return text
 
 

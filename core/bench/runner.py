@@ -20,6 +20,7 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from importlib import resources
+from itertools import product
 from pathlib import Path
 from typing import cast
 
@@ -60,28 +61,14 @@ def make_jobs(
     max_time_s: float,
     planners: Sequence[str] = ("none",),
 ) -> list[Job]:
-    jobs = []
-    for m in maps:
-        for start, goal in m.scenario_pairs():
-            for robot in robots:
-                for controller in controllers:
-                    for planner in planners:
-                        for noise in noises:
-                            for seed in range(seeds):
-                                jobs.append(
-                                    Job(
-                                        m,
-                                        start,
-                                        goal,
-                                        robot,
-                                        controller,
-                                        noise,
-                                        seed,
-                                        max_time_s,
-                                        planner=planner,
-                                    )
-                                )
-    return jobs
+    return [
+        Job(m, start, goal, robot, controller, noise, seed, max_time_s, planner=planner)
+        for m in maps
+        for start, goal in m.scenario_pairs()
+        for robot, controller, planner, noise, seed in product(
+            robots, controllers, planners, noises, range(seeds)
+        )
+    ]
 
 
 def make_barn_jobs(
@@ -93,30 +80,25 @@ def make_barn_jobs(
     planners: Sequence[str] = ("none",),
 ) -> list[Job]:
     """BARN's protocol on every world: 100 s, success within 1 m, the first contact ends it."""
-    jobs = []
-    for w in worlds:
-        m = w.world_map
-        for robot in robots:
-            for controller in controllers:
-                for planner in planners:
-                    for noise in noises:
-                        for seed in range(seeds):
-                            jobs.append(
-                                Job(
-                                    m,
-                                    m.starts[0],
-                                    m.goals[0],
-                                    robot,
-                                    controller,
-                                    noise,
-                                    seed,
-                                    BARN_PROTOCOL.max_time_s,
-                                    config=BARN_PROTOCOL,
-                                    optimal_time_s=w.optimal_time_s,
-                                    planner=planner,
-                                )
-                            )
-    return jobs
+    return [
+        Job(
+            w.world_map,
+            w.world_map.starts[0],
+            w.world_map.goals[0],
+            robot,
+            controller,
+            noise,
+            seed,
+            BARN_PROTOCOL.max_time_s,
+            config=BARN_PROTOCOL,
+            optimal_time_s=w.optimal_time_s,
+            planner=planner,
+        )
+        for w in worlds
+        for robot, controller, planner, noise, seed in product(
+            robots, controllers, planners, noises, range(seeds)
+        )
+    ]
 
 
 def attach_references(jobs: Sequence[Job]) -> list[Job]:
