@@ -3,6 +3,7 @@
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 
@@ -17,10 +18,11 @@ def test_serve_without_a_built_web_app_says_how_to_build_it(tmp_path: Path) -> N
         try:
             assert proc.stdout is not None
             assert proc.stdout.readline().startswith("nfnav console: http://")
-            for _ in range(4):  # the map line, the token line, then the note on stderr
-                if "not built" in err.read_text():
-                    break
-                proc.stdout.readline()
+            # The note follows on stderr; wait for it on the file (never on stdout, which
+            # may have nothing more to say), with a generous deadline for a busy machine.
+            deadline = time.monotonic() + 60.0
+            while "not built" not in err.read_text() and time.monotonic() < deadline:
+                time.sleep(0.05)
         finally:
             proc.terminate()
             proc.wait(timeout=30)
