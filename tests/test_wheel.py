@@ -42,6 +42,8 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str,
     names = zipfile.ZipFile(wheel).namelist()
     assert "core/maps/builtin/cluttered.json" in names
     assert "server/web_dist/index.html" in names
+    for shipped in ("README.md", "barn/index.csv", "worlds/scenarios.json", "broad/trials.json"):
+        assert f"core/data/{shipped}" in names
     env_dir = tmp / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env_dir)], check=True)
     python = env_dir / "bin" / "python"
@@ -104,3 +106,25 @@ def test_the_installed_wheel_serves_the_console_page(
             proc.terminate()
             proc.wait(timeout=30)
     log.close()
+
+
+def test_the_installed_wheel_carries_its_data_sets(
+    installed: tuple[Path, dict[str, str]], tmp_path: Path
+) -> None:
+    env_dir, env = installed
+    probe = (
+        "import json\n"
+        "from core.bench.barn import default_barn_dir, load_barn\n"
+        "from core.datasets import data_dir\n"
+        "from core.maps.scenarios import load_real_scenarios\n"
+        "print(json.dumps({'root': str(data_dir()), 'barn': len(load_barn(default_barn_dir())),\n"
+        "    'scenarios': len(load_real_scenarios(data_dir()))}))\n"
+    )
+    out = subprocess.run(
+        [str(env_dir / "bin" / "python"), "-c", probe],
+        capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    found = json.loads(out.stdout)
+    assert found["root"].startswith(str(env_dir)), found
+    assert found["barn"] == 25 and found["scenarios"] >= 7, found

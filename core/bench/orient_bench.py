@@ -1,6 +1,6 @@
 """Attitude benchmark on BROAD trials (real IMU, optical truth) and the thesis's static test.
 
-BROAD (Laidig et al. 2021, CC-BY-4.0; format in ../shared/data/broad/README.md): a trial holds
+BROAD (Laidig et al. 2021, CC-BY-4.0; format in data/broad/README.md): a trial holds
 the IMU at 285.7 Hz in a forward-left-up (FLU) sensor frame with the accelerometer reading the
 specific force (+9.81 on z when flat), and the optical orientation ``opt_quat`` (w x y z, ENU ←
 sensor). :func:`load_broad` resamples it to the phone's 50 Hz by taking the sample nearest each
