@@ -1,3 +1,3 @@
-"""nfnav server: the FastAPI app, the robot session and the ``nfnav`` command line."""
+"""nfnav server: the FastAPI app and the robot session (the command line is :mod:`cli`)."""
 
 __version__ = "0.1.0"

@@ -34,21 +34,83 @@ Layout (every key always present; unknown values are ``null``):
 - ``footprint_xy_m``, ``collisions``, ``goal_reached``, ``goal_xy_m``, ``lease``.
 
 Non-finite numbers become ``null`` (JSON has no infinity).
+
+:func:`build_state` reads a :class:`StateSource` (what :class:`server.session.RobotSession`
+offers), so this module never imports the session.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from core.sim.config import LaserSnapshot
 from core.types import Command, Pose2D
 
 if TYPE_CHECKING:
-    from server.session import RobotSession
+    from core.loop import Cycle
+    from core.maps.model import Goal
+    from core.nav.base import Navigator
+    from server.backends import Backend, CycleLoop
+    from server.lease import Lease
 
-__all__ = ["build_state", "finite_json", "laser_json", "pose_json"]
+__all__ = ["StateSource", "build_state", "finite_json", "laser_json", "pose_json"]
+
+
+class StateSource(Protocol):
+    """What :func:`build_state` reads of a session (read-only)."""
+
+    @property
+    def backend(self) -> Backend: ...
+
+    @property
+    def loop(self) -> CycleLoop: ...
+
+    @property
+    def navigator(self) -> Navigator: ...
+
+    @property
+    def last_cycle(self) -> Cycle | None: ...
+
+    @property
+    def seq(self) -> int: ...
+
+    @property
+    def stamp_unix_s(self) -> float: ...
+
+    @property
+    def run_state(self) -> str: ...
+
+    @property
+    def mode(self) -> str: ...
+
+    @property
+    def stop_reason(self) -> str: ...
+
+    @property
+    def controller(self) -> str: ...
+
+    @property
+    def planner(self) -> str: ...
+
+    @property
+    def speed_factor(self) -> float | None: ...
+
+    @property
+    def last_cycle_ms(self) -> float: ...
+
+    @property
+    def rate_hz(self) -> float: ...
+
+    @property
+    def goal(self) -> Goal | None: ...
+
+    @property
+    def map_version(self) -> int: ...
+
+    @property
+    def lease(self) -> Lease: ...
 
 
 def finite_json(value: object, digits: int = 5) -> object:
@@ -87,7 +149,7 @@ def laser_json(laser: LaserSnapshot | None) -> dict[str, object] | None:
     }
 
 
-def build_state(session: RobotSession) -> dict[str, object]:
+def build_state(session: StateSource) -> dict[str, object]:
     """The published state of ``session`` (layout in the module docstring)."""
     backend = session.backend
     snap = backend.snapshot()

@@ -4,8 +4,8 @@ from pathlib import Path
 
 import pytest
 
+from cli.main import main
 from core.datasets import DATA_SETS, data_dir
-from server.cli import main
 
 
 def test_every_shipped_set_is_in_the_project_with_its_readme() -> None:

@@ -34,6 +34,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from core.bench.names import LOC_SCENARIOS
 from core.loc.params import localiser_params_from_dict
 from core.loc.position import FilterKind
 from core.loc.position_model import PositionFilterParams
@@ -48,14 +49,6 @@ __all__ = [
     "loc_bench",
     "path_crlb_m",
 ]
-
-LOC_SCENARIOS: dict[str, str] = {
-    "thesis-circle": "circle",
-    "heading-noise": "circle_heading_noise",
-    "static": "static",
-    "far-start": "circle_far_start",
-    "static-init": "circle_static_init",
-}
 
 
 @dataclass(frozen=True, slots=True)

@@ -32,6 +32,7 @@ from typing import Literal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from core.bench.names import ORIENT_FILTERS, OrientFilterName
 from core.loc.adaptive_r import FuzzyAdaptiveRParams
 from core.loc.ecompass import ecompass, rotation_ned_to_body
 from core.loc.orientation import (
@@ -61,14 +62,6 @@ __all__ = [
     "orient_bench",
 ]
 
-OrientFilterName = Literal["kf", "kf-adaptive", "complementary", "gyro", "compass"]
-ORIENT_FILTERS: tuple[OrientFilterName, ...] = (
-    "kf",
-    "kf-adaptive",
-    "complementary",
-    "gyro",
-    "compass",
-)
 _A = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 _B = np.diag([1.0, -1.0, -1.0])
 

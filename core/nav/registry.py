@@ -1,23 +1,55 @@
-"""Controllers by name, for the CLI, the benchmarks and the server."""
+"""Controllers by name, for the CLI, the benchmarks and the server.
+
+Light to import: each controller's module (numba kernels and all) loads when one is made,
+so the command line can list the names in its help without paying for the algorithms.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
-from core.nav.base import Navigator
-from core.nav.bbfh import BBFHNavigator
-from core.nav.crbc import CRBCNavigator
-from core.nav.vff import VFFNavigator
-from core.nav.vfh import VFHNavigator
-from core.nav.vfhplus import VFHPlusNavigator
-from core.robots import RobotSpec
+if TYPE_CHECKING:
+    from core.nav.base import Navigator
+    from core.robots import RobotSpec
+
+
+def _bbfh(robot: RobotSpec) -> Navigator:
+    from core.nav.bbfh import BBFHNavigator
+
+    return BBFHNavigator(robot)
+
+
+def _crbc(robot: RobotSpec) -> Navigator:
+    from core.nav.crbc import CRBCNavigator
+
+    return CRBCNavigator(robot)
+
+
+def _vff(robot: RobotSpec) -> Navigator:
+    from core.nav.vff import VFFNavigator
+
+    return VFFNavigator(robot)
+
+
+def _vfh(robot: RobotSpec) -> Navigator:
+    from core.nav.vfh import VFHNavigator
+
+    return VFHNavigator(robot)
+
+
+def _vfhplus(robot: RobotSpec) -> Navigator:
+    from core.nav.vfhplus import VFHPlusNavigator
+
+    return VFHPlusNavigator(robot)
+
 
 _FACTORIES: dict[str, Callable[[RobotSpec], Navigator]] = {
-    "bbfh": BBFHNavigator,
-    "crbc": CRBCNavigator,
-    "vff": VFFNavigator,
-    "vfh": VFHNavigator,
-    "vfhplus": VFHPlusNavigator,
+    "bbfh": _bbfh,
+    "crbc": _crbc,
+    "vff": _vff,
+    "vfh": _vfh,
+    "vfhplus": _vfhplus,
 }
 
 

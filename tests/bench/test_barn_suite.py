@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from cli.main import main
 from core.bench.barn import BARN_PROTOCOL, barn_score, barn_table, load_barn
 from core.bench.episode import EpisodeConfig, run_episode
 from core.bench.runner import attach_references, make_barn_jobs, make_jobs, run_job, summarise
@@ -18,7 +19,6 @@ from core.maps import load_map
 from core.nav.registry import make_navigator
 from core.robots import load_robot
 from core.sim import SimConfig
-from server.cli import main
 
 BARN_DIR = data_dir("barn")
 MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"

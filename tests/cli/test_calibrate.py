@@ -8,12 +8,12 @@ import time
 
 import pytest
 
+from cli.main import main
 from core.drivers.emulator import DeviceServer, EmulatorConfig, P3ATDevice
 from core.drivers.hub import HubDevice, HubEmulatorConfig
 from core.maps.model import Bounds, Map
 from core.sim.sensors import SensorParams
 from core.types import Pose2D
-from server.cli import main
 
 
 def test_calibrate_recovers_the_hubs_hard_iron(capsys: pytest.CaptureFixture[str]) -> None:

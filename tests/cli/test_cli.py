@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from server.cli import main
+from cli.main import main
 
 RUN_KEYS = {
     "success",

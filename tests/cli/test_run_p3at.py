@@ -7,12 +7,12 @@ import math
 
 import pytest
 
+from cli.main import main
 from core.bench.runner import default_maps_dir
 from core.drivers.emulator import DeviceServer, EmulatorConfig, P3ATDevice
 from core.maps import load_map
 from core.maps.model import Bounds, Map, rectangle
 from core.types import Pose2D
-from server.cli import main
 
 
 @pytest.mark.parametrize("pty", [False, True], ids=["tcp", "pty"])

@@ -12,11 +12,11 @@ import pytest
 import scipy.io
 from scipy.spatial.transform import Rotation
 
+from cli.main import main
 from core.bench.loc_bench import path_crlb_m
 from core.datasets import data_dir
 from core.loc.rssi import crlb_static_position
 from core.loc.synthetic import thesis_access_points
-from server.cli import main
 
 BROAD = data_dir("broad")
 AXIS_KEYS = {"rmse_m", "mae_m", "thesis_metric", "thesis_reported"}

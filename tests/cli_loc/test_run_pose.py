@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from server.cli import main
+from cli.main import main
 
 AUTOLAB = str(Path(__file__).resolve().parents[2] / "maps" / "autolab16.json")
 

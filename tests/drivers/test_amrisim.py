@@ -29,13 +29,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cli.main import main
 from core.drivers.arcos import Command as Arcos
 from core.drivers.arcos import PacketDecoder, UnknownPacket, encode_command
 from core.drivers.backend import P3ATRobot, RobotReading
 from core.drivers.p3at_types import LinkState
 from core.robots import load_robot
 from core.types import Command, Pose2D
-from server.cli import main
 
 from .emulator_helpers import wait_for
 

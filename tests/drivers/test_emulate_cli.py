@@ -8,11 +8,11 @@ import time
 
 import pytest
 
+from cli.main import main
 from core.drivers.backend import P3ATRobot
 from core.types import Command
-from server.cli import main
 
-CLI = [sys.executable, "-c", "from server.cli import main; raise SystemExit(main())"]
+CLI = [sys.executable, "-c", "from cli.main import main; raise SystemExit(main())"]
 
 
 def test_emulated_robot_and_hub_over_tcp() -> None:

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from server.cli import main
+from cli.main import main
 
 
 def test_bench_server_reports_latency_and_traffic(capsys: pytest.CaptureFixture[str]) -> None:

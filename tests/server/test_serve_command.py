@@ -6,8 +6,8 @@ import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
+from cli.main import main
 from server.app import create_app
-from server.cli import main
 from server.settings import load_settings
 from tests.server.conftest import TOKEN
 

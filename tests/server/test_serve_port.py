@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import socket
 
-from server.cli import main
+from cli.main import main
 
 
 def test_a_busy_port_is_refused_with_a_message(capsys) -> None:

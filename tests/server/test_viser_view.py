@@ -120,7 +120,7 @@ def test_viser_settings_flags_and_environment() -> None:
 
 
 def test_serve_refuses_a_bad_viser_port(capsys: pytest.CaptureFixture[str]) -> None:
-    from server.cli import main
+    from cli.main import main
 
     assert main(["serve", "--viser-port", "99999", "--port", "0"]) == 2
     assert "viser_port 99999" in capsys.readouterr().err

@@ -17,12 +17,11 @@ import argparse
 import json
 import math
 import sys
-from typing import Any
 
 __all__ = ["register"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser(
         "calibrate", help="fit the sensor hub's magnetometer hard iron by turning the robot"
     )

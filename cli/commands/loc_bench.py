@@ -12,12 +12,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
 
-from core.bench.loc_bench import LOC_SCENARIOS, loc_bench
+from core.bench.names import LOC_SCENARIOS
+
+__all__ = ["register"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser("loc-bench", help="position EKF/UKF on the thesis's simulated cases")
     p.add_argument("--scenario", required=True, help=f"one of {', '.join(LOC_SCENARIOS)}")
     p.add_argument("--filter", default="ekf", help="ekf or ukf")
@@ -49,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
         return _bad(f"--filter {args.filter!r}: choose ekf or ukf")
     if args.seeds < 1:
         return _bad(f"--seeds {args.seeds}: must be at least 1")
+    from core.bench.loc_bench import loc_bench
+
     out = loc_bench(args.scenario, args.filter, args.seeds, args.thesis_literal, args.real_encoders)
     if args.json:
         print(json.dumps(out))

@@ -21,19 +21,20 @@ import argparse
 import sys
 import threading
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from core.drivers.emulator import DeviceServer, EmulatorConfig, P3ATDevice
-from core.drivers.hub import HubDevice, HubEmulatorConfig
-from core.maps.model import Map, StartPose
-from core.robots import load_robot
-from core.sim import SimConfig, Simulator
-from core.types import Pose2D
+from cli.args import UsageError, resolve_map, resolve_start
+
+if TYPE_CHECKING:
+    from core.drivers.emulator import DeviceServer
+    from core.maps.model import Map, StartPose
+
+    Servers = list[tuple[str, DeviceServer[Any]]]
 
 __all__ = ["register"]
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser("emulate", help="serve a simulated P3-AT or sensor hub")
     kinds = p.add_subparsers(dest="device", required=True, metavar="{p3at,hub}")
     robot = kinds.add_parser("p3at", help="a P3-AT speaking ARCOS (p3at-protocol.md section 8)")
@@ -74,8 +75,6 @@ def _probability(value: float, flag: str) -> float:
 
 
 def _emulate(args: argparse.Namespace) -> int:
-    from server.cli import UsageError, resolve_map, resolve_start
-
     try:
         world_map = resolve_map(args.map)
         start = resolve_start(world_map, args.start)
@@ -101,10 +100,13 @@ def _emulate(args: argparse.Namespace) -> int:
     return 0
 
 
-Servers = list[tuple[str, DeviceServer[Any]]]
-
-
 def _build(args: argparse.Namespace, world_map: Map, start: StartPose) -> Servers:
+    from core.drivers.emulator import DeviceServer, EmulatorConfig, P3ATDevice
+    from core.drivers.hub import HubDevice, HubEmulatorConfig
+    from core.robots import load_robot
+    from core.sim import SimConfig, Simulator
+    from core.types import Pose2D
+
     pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
     port = args.default_port if args.tcp is None else args.tcp
     if not 0 <= port <= 65535:

@@ -30,7 +30,7 @@ import sys
 __all__ = ["register"]
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser("serve", help="run the operator console (web UI, REST, websocket)")
     p.add_argument("--host", help="address to bind (default 127.0.0.1)")
     p.add_argument(

@@ -11,15 +11,12 @@ receipt (p50/p99, ms), bytes per second per viewer, and the grid frames' share o
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
 import secrets
 import sys
 import threading
 import time
 from dataclasses import dataclass, field
-
-import numpy as np
 
 __all__ = ["register"]
 
@@ -34,7 +31,7 @@ class _Viewer:
     messages: int = 0
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser("bench-server", help="measure websocket latency and traffic")
     p.add_argument("--viewers", type=int, default=20)
     p.add_argument("--seconds", type=float, default=30.0)
@@ -45,6 +42,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 
 async def _viewer(url: str, until: float, warm_until: float, out: _Viewer) -> None:
+    import asyncio
+
     import websockets
 
     async with websockets.connect(url, subprotocols=["nfnav.v1"], max_size=None) as ws:  # type: ignore[list-item]
@@ -71,6 +70,8 @@ async def _viewer(url: str, until: float, warm_until: float, out: _Viewer) -> No
 
 
 async def _run_viewers(url: str, n: int, seconds: float, session: object) -> list[_Viewer]:
+    import asyncio
+
     start = time.time()
     viewers = [_Viewer() for _ in range(n)]
     tasks = [_viewer(url, start + seconds, start + _WARMUP_S, v) for v in viewers]
@@ -79,6 +80,9 @@ async def _run_viewers(url: str, n: int, seconds: float, session: object) -> lis
 
 
 def _bench(args: argparse.Namespace) -> int:
+    import asyncio
+
+    import numpy as np
     import uvicorn
 
     from server.app import create_app

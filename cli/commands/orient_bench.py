@@ -19,16 +19,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from core.bench.orient_bench import (
-    ORIENT_FILTERS,
-    BenchDependencyError,
-    load_broad,
-    orient_bench,
-)
-from core.bench.static_yaw import static_yaw_test
+from core.bench.names import ORIENT_FILTERS
+
+__all__ = ["register"]
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser("orient-bench", help="attitude filters on BROAD data or at rest")
     p.add_argument("--data", help="a BROAD trial (.mat)")
     p.add_argument("--filter", default="kf", help=f"one of {', '.join(ORIENT_FILTERS)}")
@@ -57,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
         return _bad("give --data FILE.mat (a BROAD trial) or --static-test")
     if args.filter not in ORIENT_FILTERS:
         return _bad(f"--filter {args.filter!r}: choose one of {', '.join(ORIENT_FILTERS)}")
+    from core.bench.orient_bench import BenchDependencyError, load_broad, orient_bench
+
     path = Path(args.data)
     if not path.is_file():
         return _bad(f"--data {args.data}: no such file")
@@ -85,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _static(args: argparse.Namespace) -> int:
+    from core.bench.static_yaw import static_yaw_test
+
     out = static_yaw_test(seed=args.seed, thesis_literal=args.thesis_literal)
     if args.json:
         print(json.dumps(out))

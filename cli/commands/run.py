@@ -1,0 +1,278 @@
+"""``nfnav run``: one closed-loop episode, on the simulator or on a P3-AT.
+
+    nfnav run --map FILE [--start NAME|x,y,deg] [--goal NAME|x,y] [--robot p3at|car]
+              [--controller bbfh] [--noise none|thesis|SPEC] [--seed N] [--max-time S]
+              [--plot PNG] [--json] [--size WxH | --resolution M] [--pose truth|estimate]
+              [--planner none|grid|map] [--beam-model cone|histogram]
+              [--sensors sonar|laser|sonar+laser]
+    nfnav run --backend p3at --port URL [--hub URL [--hard-iron X,Y,Z]] --map FILE ...
+
+Exit status: 0 when the goal was reached, 1 when it was not (or the robot could not be
+reached), 2 on bad input (with a message on stderr saying what to change).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import TYPE_CHECKING
+
+from cli.args import (
+    DEFAULT_MAP,
+    UsageError,
+    check_beam_model,
+    check_controller,
+    check_noise,
+    check_planner,
+    check_robot,
+    parse_size,
+    resolve_goal,
+    resolve_map,
+    resolve_start,
+    sim_config,
+)
+from core.nav.registry import controller_names
+from core.robots import robot_names
+
+if TYPE_CHECKING:
+    from core.bench.episode import EpisodeResult
+
+__all__ = ["register"]
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    run = subparsers.add_parser("run", help="run one closed-loop episode on the simulator")
+    run.add_argument(
+        "--map", default=DEFAULT_MAP, help="map file (.json .png .pgm .yaml .map) or built-in name"
+    )
+    run.add_argument("--size", help="for bitmaps: world size WxH in metres")
+    run.add_argument("--resolution", type=float, help="for bitmaps: metres per pixel")
+    run.add_argument("--start", help="start name from the map, or x,y,deg")
+    run.add_argument("--goal", help="goal name from the map, or x,y")
+    run.add_argument("--robot", help=f"robot: {', '.join(robot_names())} (default: the map's)")
+    run.add_argument("--controller", default="bbfh", help=f"one of {', '.join(controller_names())}")
+    run.add_argument(
+        "--noise",
+        default="none",
+        help="sonar noise: none, thesis, or SPEC (mult:0.5,dropout:0.02,...)",
+    )
+    run.add_argument(
+        "--backend", default="sim", help="sim (the pymunk simulator) or p3at (a real robot)"
+    )
+    run.add_argument("--port", help="with --backend p3at: a serial device or socket://host:port")
+    run.add_argument(
+        "--hub",
+        help="with --backend p3at: the sensor hub's device or URL; its IMU and RSSI feed the "
+        "fusion localiser and the navigator drives on the estimate",
+    )
+    run.add_argument(
+        "--hard-iron", dest="hard_iron", help="hub magnetometer hard-iron offset x,y,z (µT)"
+    )
+    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--max-time", type=float, default=300.0, help="simulated seconds")
+    run.add_argument("--plot", help="write the trajectory to this PNG")
+    run.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    run.add_argument(
+        "--pose",
+        choices=("truth", "estimate"),
+        help="what the navigator drives on: the true pose, or the localiser's estimate from "
+        "simulated encoders, IMU and RSSI (default: estimate when the map has access points)",
+    )
+    run.add_argument(
+        "--sensors",
+        default="sonar",
+        help="simulated sensors: sonar (default), laser (the SICK LMS200 the P3-AT carries) "
+        "or sonar+laser",
+    )
+    run.add_argument(
+        "--planner",
+        default="map",
+        help="none (the reactive navigator alone, as in the thesis), grid (plan on what the "
+        "sensors have seen) or map (the loaded map plus what the sensors see; default)",
+    )
+    run.add_argument(
+        "--beam-model",
+        dest="beam_model",
+        default="cone",
+        help="the planner's sonar model: cone (log-odds over the whole cone; default) or "
+        "histogram (the thesis's axis-only grid)",
+    )
+    run.set_defaults(func=cmd_run)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    if args.backend == "p3at":
+        return _run_on_p3at(args)
+    if args.backend != "sim":
+        raise UsageError(f"--backend {args.backend!r}: choose sim or p3at")
+    robot_only = [f for f, v in (("--port", args.port), ("--hub", args.hub)) if v]
+    if args.hard_iron is not None:
+        robot_only.append("--hard-iron")
+    if robot_only:
+        raise UsageError(
+            f"{', '.join(robot_only)}: for a robot; add --backend p3at (the simulator needs none)"
+        )
+    from core.bench.episode import EpisodeConfig, PoseSource, run_episode
+    from core.plan.factory import make_controller
+    from core.robots import load_robot
+
+    world_map = resolve_map(args.map, parse_size(args.size), args.resolution)
+    start = resolve_start(world_map, args.start)
+    goal = resolve_goal(world_map, args.goal, start)
+    robot_name = args.robot or world_map.robot
+    check_robot(robot_name)
+    check_controller(args.controller)
+    check_noise(args.noise)
+    if args.max_time <= 0:
+        raise UsageError(f"--max-time {args.max_time}: must be > 0 seconds")
+    check_planner(args.planner)
+    check_beam_model(args.beam_model)
+    robot = load_robot(robot_name)
+    nav = make_controller(args.controller, robot, args.planner, args.beam_model)
+    sim_cfg = sim_config(args.noise, args.seed, args.sensors, robot.name)
+    pose: PoseSource = args.pose or ("estimate" if world_map.access_points else "truth")
+    if pose == "estimate" and not world_map.access_points:
+        print(
+            f"nfnav: note: map {world_map.name!r} has no access points: the estimate runs on "
+            "encoders and IMU only",
+            file=sys.stderr,
+        )
+    ep_cfg = EpisodeConfig(max_time_s=args.max_time, record=args.plot is not None)
+    res = run_episode(
+        world_map,
+        robot,
+        start,
+        goal,
+        nav,
+        sim_cfg,
+        ep_cfg,
+        noise_label=args.noise,
+        pose_source=pose,
+    )
+    if args.plot:
+        from core.bench.plot import plot_episodes
+
+        plot_episodes(world_map, start, goal, [res], args.plot)
+    if args.json:
+        print(json.dumps(res.to_json()))
+    else:
+        _print_run(res)
+        if args.plot:
+            print(f"plot: {args.plot}")
+    return 0 if res.success else 1
+
+
+def _run_on_p3at(args: argparse.Namespace) -> int:
+    """``run --backend p3at --port URL``: the same navigator on a real or emulated P3-AT."""
+    from core.drivers.backend import P3ATRobot
+    from core.drivers.errors import DriverError
+    from core.plan.factory import make_controller
+    from core.robot_loop import make_hub_localisation, run_on_robot
+    from core.robots import load_robot
+    from core.types import Pose2D
+    from server.settings import SettingsError, parse_vector
+
+    if not args.port:
+        raise UsageError(
+            "--backend p3at needs --port URL: a device (/dev/ttyUSB0) or "
+            "socket://127.0.0.1:8101 (nfnav emulate p3at --tcp 8101, MobileSim, AMRISim)"
+        )
+    world_map = resolve_map(args.map, parse_size(args.size), args.resolution)
+    start = resolve_start(world_map, args.start)
+    goal = resolve_goal(world_map, args.goal, start)
+    check_controller(args.controller)
+    if args.max_time <= 0:
+        raise UsageError(f"--max-time {args.max_time}: must be > 0 seconds")
+    try:
+        hard_iron = parse_vector(args.hard_iron, "--hard-iron")
+    except SettingsError as exc:
+        raise UsageError(str(exc)) from None
+    if args.hard_iron is not None and not args.hub:
+        raise UsageError("--hard-iron is the hub magnetometer's offset: give --hub URL too")
+    check_planner(args.planner)
+    check_beam_model(args.beam_model)
+    robot_spec = load_robot("p3at")
+    nav = make_controller(args.controller, robot_spec, args.planner, args.beam_model)
+    nav.reset(world_map)
+    start_pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
+    try:
+        robot = P3ATRobot.connect(args.port, hub_url=args.hub)
+    except (DriverError, OSError) as exc:
+        where = args.port + (f" (hub {args.hub})" if args.hub else "")
+        print(f"nfnav: cannot connect to the P3-AT at {where}: {exc}", file=sys.stderr)
+        return 1
+    localisation = None
+    if args.hub:
+        localisation = make_hub_localisation(start_pose, world_map.access_points, None, hard_iron)
+    try:
+        res = run_on_robot(
+            robot,
+            robot_spec,
+            nav,
+            start_pose,
+            (goal.x_m, goal.y_m),
+            args.max_time,
+            localisation=localisation,
+        )
+    finally:
+        robot.close()
+    out = {
+        "success": res.success,
+        "collisions": res.stalls,
+        "time_s": round(res.time_s, 3),
+        "path_length_m": round(res.path_length_m, 3),
+        "final_distance_m": round(res.final_distance_m, 3),
+        "steps": res.steps,
+        "steer_variation_rad": round(res.steer_variation_rad, 4),
+        "control_power": round(res.control_power, 4),
+        "step_time_us": {k: round(v, 1) for k, v in res.step_time_us.items()},
+        "controller": nav.name,
+        "robot": "p3at",
+        "map": world_map.name,
+        "seed": args.seed,
+        "escapes": _escapes(nav.explain()),
+        "backend": "p3at",
+        "port": args.port,
+        "hub": args.hub,
+        "pose": "estimate" if localisation is not None else "odometry",
+        "final_pose": {
+            "x_m": round(res.final_pose.x_m, 3),
+            "y_m": round(res.final_pose.y_m, 3),
+            "heading_deg": round(math.degrees(res.final_pose.heading_rad), 2),
+        },
+        "stop_reason": res.stop_reason,
+    }
+    if args.json:
+        print(json.dumps(out))
+    else:
+        status = "reached the goal" if res.success else "did NOT reach the goal"
+        print(
+            f"{nav.name} on the P3-AT at {args.port}: {status} ({res.stop_reason})\n"
+            f"  time {res.time_s:.1f} s, {res.steps} steps, odometry path "
+            f"{res.path_length_m:.2f} m, final distance {res.final_distance_m:.2f} m, "
+            f"stalls {res.stalls}"
+        )
+    return 0 if res.success else 1
+
+
+def _escapes(explain: dict[str, object]) -> int:
+    escape = explain.get("escape")
+    return int(escape.get("count", 0)) if isinstance(escape, dict) else 0
+
+
+def _print_run(res: EpisodeResult) -> None:
+    status = "reached the goal" if res.success else "did NOT reach the goal"
+    print(
+        f"{res.controller} on {res.robot}, map {res.map} ({res.start} -> {res.goal}, "
+        f"noise {res.noise}, seed {res.seed}): {status}\n"
+        f"  time {res.time_s:.1f} s, {res.steps} steps, path {res.path_length_m:.2f} m, "
+        f"final distance {res.final_distance_m:.2f} m\n"
+        f"  collisions {res.collisions}, escapes {res.escapes}, steering variation "
+        f"{res.steer_variation_rad:.2f} rad, control power {res.control_power:.1f}\n"
+        f"  navigator step {res.step_time_us['median']:.0f} us median, "
+        f"{res.step_time_us['p99']:.0f} us p99\n"
+        f"  pose {res.pose}: error {res.pose_rmse_m:.3f} m RMS, heading "
+        f"{res.heading_rmse_deg:.2f} deg RMS"
+    )
