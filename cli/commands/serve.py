@@ -27,7 +27,20 @@ import os
 import socket
 import sys
 
-__all__ = ["register"]
+__all__ = ["listening_socket", "register"]
+
+
+def listening_socket(host: str) -> socket.socket:
+    """A TCP socket for the console, not yet bound.
+
+    The protocol is named (``IPPROTO_TCP``, not 0): asyncio sets ``TCP_NODELAY`` on the
+    connections it accepts only when it sees that, and without it every request after the
+    first on a keep-alive connection waited ~40 ms for Nagle's algorithm.
+    """
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    return sock
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -115,9 +128,7 @@ def _serve(args: argparse.Namespace) -> int:
         )
         return 1
     # Bind first, so that --port 0 prints the port the system picked.
-    family = socket.AF_INET6 if ":" in settings.host else socket.AF_INET
-    sock = socket.socket(family, socket.SOCK_STREAM)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock = listening_socket(settings.host)
     try:
         sock.bind((settings.host, settings.port))
     except OSError as exc:
