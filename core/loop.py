@@ -50,6 +50,7 @@ from core.types import Command, Observation, Pose2D
 
 __all__ = [
     "ONBOARD_LOCALISER_PARAMS",
+    "ComponentFault",
     "ControlLoop",
     "Cycle",
     "Decider",
@@ -92,12 +93,30 @@ class Decision(NamedTuple):
     goal_reached: bool
 
 
+class ComponentFault(RuntimeError):
+    """A component gave what no robot may act on: a pose or command that is not finite.
+
+    ``component`` names it (``"localiser"``, ``"navigator"``); the message says what it
+    gave. The cycle raises before anything is sent; whoever runs the loop stops the robot.
+    """
+
+    def __init__(self, component: str, message: str) -> None:
+        super().__init__(f"{component}: {message}")
+        self.component = component
+
+
+def _finite(*values: float | None) -> bool:
+    return all(v is None or math.isfinite(v) for v in values)
+
+
 class Decider:
     """The decision half of every loop's cycle (simulator and robot alike).
 
     The navigator always steps (so its grid keeps up while overridden), on the observation
     marked ``in_control=False`` when the previous command was an override; the override,
-    or stop at the goal, replaces its command.
+    or stop at the goal, replaces its command. A pose that is not finite (the localiser's
+    estimate, or the robot's odometry) or a navigator command that is not finite raises
+    :class:`ComponentFault` instead of reaching the robot.
     """
 
     def __init__(self) -> None:
@@ -107,9 +126,22 @@ class Decider:
         if not self._in_control:
             obs = replace(obs, in_control=False)
         self._in_control = override is None
+        p = obs.pose
+        if not _finite(p.x_m, p.y_m, p.heading_rad):
+            raise ComponentFault(
+                "localiser",
+                f"the pose is not finite (x {p.x_m}, y {p.y_m}, heading {p.heading_rad})",
+            )
         t0 = time.perf_counter_ns()
         nav_command = navigator.step(obs)
         step_us = (time.perf_counter_ns() - t0) / 1000.0
+        c = nav_command
+        if not _finite(c.speed_mps, c.turn_rate_radps, c.steering_rad):
+            raise ComponentFault(
+                "navigator",
+                f"the command is not finite (speed {c.speed_mps} m/s, turn rate "
+                f"{c.turn_rate_radps} rad/s, steering {c.steering_rad})",
+            )
         reached = navigator.goal_reached
         command = override if override is not None else nav_command
         if reached and override is None:

@@ -29,7 +29,7 @@ from collections import deque
 from dataclasses import replace
 
 from core.drivers.backend import P3ATRobot
-from core.loop import Cycle
+from core.loop import ComponentFault, Cycle
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
 from core.nav.registry import controller_names
@@ -234,7 +234,7 @@ class RobotSession:
             )
         if self.run_state == "running":
             raise NotAllowedError("the run is going: pause it before single-stepping")
-        self._cycle()
+        self._guarded_cycle()
         if self.run_state == "idle":
             self.run_state = "paused"
 
@@ -438,15 +438,41 @@ class RobotSession:
         return cyc
 
     def _guarded_cycle(self) -> None:
-        """A cycle in the run-loop task, which must outlive any one cycle: a component that
-        fails stops the robot, pauses the run and says why."""
+        """A cycle in the run-loop task, which must outlive any one cycle.
+
+        A component that raises or gives a non-finite pose or command
+        (:class:`core.loop.ComponentFault`), or a cycle that takes more than
+        ``settings.cycle_overrun_factor`` control periods, stops the robot, pauses the run and
+        says why: in ``stop_reason`` and in one log line (the traceback only at debug level).
+        """
         try:
             self._cycle()
         except Exception as exc:
-            _log.exception("control cycle failed")
-            self.stop(f"control cycle failed: {type(exc).__name__}: {exc}")
-            if self.run_state == "running":
-                self.run_state = "paused"
+            what = str(exc) if isinstance(exc, ComponentFault) else f"{type(exc).__name__}: {exc}"
+            self._fault(f"control cycle failed: {what}")
+            _log.debug("control cycle failure", exc_info=True)
+            return
+        limit_ms = self.settings.cycle_overrun_factor * self.settings.control_period_s * 1000.0
+        if self.last_cycle_ms > limit_ms and self.mode != "stop":
+            step_ms = self.last_cycle.step_time_us / 1000.0 if self.last_cycle else math.nan
+            self._fault(
+                f"control cycle overran: {self.last_cycle_ms:.0f} ms (navigator {step_ms:.0f} ms)"
+                f", over {self.settings.cycle_overrun_factor:g}x the "
+                f"{self.settings.control_period_s * 1000.0:.0f} ms period"
+            )
+
+    def _fault(self, reason: str) -> None:
+        _log.warning("robot stopped: %s", reason)
+        self.stop(reason)
+        if self.run_state == "running":
+            self.run_state = "paused"
+        if not self.hardware:
+            # The simulated robot brakes to a standstill rather than freezing mid-motion
+            # (a real one brakes on its own). The simulator itself may be what failed.
+            try:
+                self.backend.come_to_rest(self._record)
+            except Exception:
+                _log.debug("the simulator could not brake after the fault", exc_info=True)
 
     def _record(self) -> None:
         p = self.backend.pose
@@ -480,6 +506,8 @@ class RobotSession:
                 next_due = time.monotonic()
                 continue
             k = self.speed_factor
+            if k is None and self.mode == "stop":
+                k = 1.0  # nothing moves: no reason to simulate a standing robot flat out
             if k is None:
                 batch_start = time.monotonic()
                 batch_end = batch_start + _MAX_BATCH_WALL_S

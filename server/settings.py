@@ -88,6 +88,8 @@ class Settings:
     token_generated: bool = False
     speed_factor: float | None = 1.0
     control_period_s: float = 0.1
+    # A cycle slower than this many control periods stops the robot (a component hung).
+    cycle_overrun_factor: float = 10.0
     ws_rate_hz: float = 20.0
     teleop_deadman_s: float = 0.5
     controller: str = "bbfh"

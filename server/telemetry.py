@@ -131,7 +131,8 @@ def finite_json(value: object, digits: int = 5) -> object:
 
 
 def pose_json(pose: Pose2D | None) -> dict[str, float] | None:
-    if pose is None:
+    """A pose, or ``None`` when there is none or any part of it is not finite (unknown)."""
+    if pose is None or not all(map(math.isfinite, (pose.x_m, pose.y_m, pose.heading_rad))):
         return None
     return {"x_m": pose.x_m, "y_m": pose.y_m, "heading_rad": pose.heading_rad}
 

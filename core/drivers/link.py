@@ -113,7 +113,8 @@ class DeviceLink:
         if self._closing.is_set():
             return
         self._closing.set()
-        self._log.warning("%s: link lost: %s", self._name, reason)
+        # The owner (the P3-AT or hub client) logs the event with what it did about it.
+        self._log.debug("%s: link lost: %s", self._name, reason)
         self._transport.close()
         self._on_lost(reason)
 

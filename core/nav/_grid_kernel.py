@@ -10,7 +10,8 @@ cell once by ``clear_decrement``, then increment the cell under each echo in [mi
 time in call overhead on tiny arrays; the loop does not.
 
 ``COMPILED`` is None without numba (the numpy path is used). The compiled code is cached on
-disk beside this module after the first use.
+disk beside this module after the first use; :func:`warm_up` loads (or compiles) it on a
+tiny grid, so that the first control cycle does not stall for it.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy.typing as npt
 
 from core.types import FloatArray
 
-__all__ = ["COMPILED", "clear_and_hit"]
+__all__ = ["COMPILED", "clear_and_hit", "warm_up"]
 
 
 def clear_and_hit(
@@ -116,3 +117,14 @@ def _compile() -> KernelFn | None:
 
 
 COMPILED: KernelFn | None = _compile()
+_warm: list[bool] = [False]  # the compiled kernel has been loaded in this process
+
+
+def warm_up() -> None:
+    """Run the compiled kernel once on a 4x4 grid (a no-op without numba or once done)."""
+    if COMPILED is None or _warm[0]:
+        return
+    one = np.zeros(1)
+    COMPILED(np.zeros((4, 4)), 0.0, 0.0, 10.0, one, one, one + 1.0, one, one + 0.2,
+             np.arange(0.5, 2.0, 0.75), 0.3, 0.05, 1.0, 0.1, 15.0)  # fmt: skip
+    _warm[0] = True

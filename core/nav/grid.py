@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.nav._grid_kernel import COMPILED
+from core.nav._grid_kernel import COMPILED, warm_up
 from core.types import FloatArray
 
 
@@ -70,6 +70,8 @@ class CertaintyGrid:
         # Samples along a beam, 0.75 cell apart so that no cell on the axis is skipped by
         # more than a corner.
         self._clear_samples_cells = np.arange(0.5, p.max_update_range_m / p.cell_m, 0.75)
+        if compiled:
+            warm_up()  # here, not in the first control cycle
 
     def reset(self, x_m: float, y_m: float) -> None:
         """Clear the grid and put the robot at the centre of the centre cell."""
