@@ -60,6 +60,7 @@ _BASE_MODES = ("stop", "auto", "teleop")
 _log = logging.getLogger(__name__)
 _TRAJECTORY_POINTS = 20000
 _MAX_BATCH_WALL_S = 0.02  # at speed=max, yield to the websockets at least this often
+_CYCLE_INTERVALS = 16384  # about 27 minutes of cycles at 10 Hz
 
 
 def with_obstacle_ids(world_map: Map) -> Map:
@@ -127,6 +128,12 @@ class RobotSession:
         self._wake = asyncio.Event()
         self._published = asyncio.Event()
         self._task: asyncio.Task[None] | None = None
+        # The next cycle may be slow without being a fault: the first after a start, a
+        # navigator reset or a map edit sets the planner up (rasterises the map, first plan).
+        self._overrun_grace = True
+        #: Wall-clock seconds between consecutive paced cycles of a running simulation
+        #: (the loop's jitter is their spread around the period; ``bench-server --soak``).
+        self.cycle_intervals_s: deque[float] = deque(maxlen=_CYCLE_INTERVALS)
 
     # -- construction helpers -------------------------------------------------------------
     def _make_backend(self, hardware: P3ATRobot | None) -> Backend:
@@ -182,6 +189,7 @@ class RobotSession:
 
     def _rewire(self) -> None:
         """A fresh loop (and localiser, where one runs) at the robot's pose."""
+        self._overrun_grace = True
         self.backend.rewire(self.navigator, self._goal_xy(), self.tuning.localiser_params)
 
     def touch(self) -> None:
@@ -217,6 +225,7 @@ class RobotSession:
         if self.mode == "stop":
             self.mode = "auto"  # "start" means: let the navigator drive
         self.run_state = "running"
+        self._overrun_grace = True
         self.touch()
 
     def pause(self) -> None:
@@ -367,6 +376,7 @@ class RobotSession:
         self.map = with_obstacle_ids(world_map)
         self.map_version += 1
         self.backend.set_map(self.map)
+        self._overrun_grace = True
         if new_goal:
             self.goal = self.map.goals[0] if self.map.goals else None
             self.loop.goal_xy_m = self._goal_xy()
@@ -442,8 +452,10 @@ class RobotSession:
 
         A component that raises or gives a non-finite pose or command
         (:class:`core.loop.ComponentFault`), or a cycle that takes more than
-        ``settings.cycle_overrun_factor`` control periods, stops the robot, pauses the run and
-        says why: in ``stop_reason`` and in one log line (the traceback only at debug level).
+        ``settings.cycle_overrun_factor`` control periods (except the first after a start, a
+        navigator reset or a map edit, which sets the planner up), stops the robot, pauses the
+        run and says why: in ``stop_reason`` and in one log line (the traceback only at debug
+        level).
         """
         try:
             self._cycle()
@@ -452,8 +464,9 @@ class RobotSession:
             self._fault(f"control cycle failed: {what}")
             _log.debug("control cycle failure", exc_info=True)
             return
+        grace, self._overrun_grace = self._overrun_grace, False
         limit_ms = self.settings.cycle_overrun_factor * self.settings.control_period_s * 1000.0
-        if self.last_cycle_ms > limit_ms and self.mode != "stop":
+        if self.last_cycle_ms > limit_ms and self.mode != "stop" and not grace:
             step_ms = self.last_cycle.step_time_us / 1000.0 if self.last_cycle else math.nan
             self._fault(
                 f"control cycle overran: {self.last_cycle_ms:.0f} ms (navigator {step_ms:.0f} ms)"
@@ -498,8 +511,10 @@ class RobotSession:
         period = self.settings.control_period_s
         next_due = time.monotonic()
         last = next_due
+        paced = False
         while True:
             if self.run_state != "running":
+                paced = False
                 self._wake.clear()
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(self._wake.wait(), timeout=0.05)
@@ -509,6 +524,7 @@ class RobotSession:
             if k is None and self.mode == "stop":
                 k = 1.0  # nothing moves: no reason to simulate a standing robot flat out
             if k is None:
+                paced = False
                 batch_start = time.monotonic()
                 batch_end = batch_start + _MAX_BATCH_WALL_S
                 cycles = 0
@@ -523,6 +539,9 @@ class RobotSession:
             dt = now - last
             last = now
             self.rate_hz = 1.0 / dt if dt > 0 else 0.0
+            if paced:  # the previous cycle was paced too: dt is one period's wall time
+                self.cycle_intervals_s.append(dt)
+            paced = True
             next_due += period / k
             if next_due < now - 1.0:  # fell far behind (debugger, load): do not catch up
                 next_due = now

@@ -1,11 +1,18 @@
 """``nfnav bench-server``: websocket latency and traffic with many viewers (loopback only).
 
     nfnav bench-server [--viewers 20] [--seconds 30] [--map NAME] [--rate-hz 20] [--json]
+    nfnav bench-server --soak [--viewers 50] [--seconds 600] [--map NAME] [--json]
 
 Starts the console in-process on 127.0.0.1 (a free port, real-time simulator, BBFH driving
 to the map's goal and restarting when it arrives), connects ``--viewers`` websocket clients
 and measures, after a warm-up of 2 s: latency from each state's ``stamp_unix_s`` to its
 receipt (p50/p99, ms), bytes per second per viewer, and the grid frames' share of it.
+
+``--soak``: the long run of :mod:`server.soak` (a controller running goal after goal with
+teleop bursts and map edits; prompt, slow and reconnecting viewers), printing
+``loop_jitter_ms`` {p50, p99, max}, ``latency_ms`` {p50, p99}, ``rss_growth_mb``,
+``errors``, ``dropped_viewers`` and ``reconnects``; exit status 1 when any error was
+counted or a viewer was dropped.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import cast
 
 __all__ = ["register"]
 
@@ -33,8 +41,14 @@ class _Viewer:
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser("bench-server", help="measure websocket latency and traffic")
-    p.add_argument("--viewers", type=int, default=20)
-    p.add_argument("--seconds", type=float, default=30.0)
+    p.add_argument("--viewers", type=int, help="websocket viewers (default 20; --soak: 50)")
+    p.add_argument("--seconds", type=float, help="duration (default 30; --soak: 600)")
+    p.add_argument(
+        "--soak",
+        action="store_true",
+        help="the long soak: one controller (goals, teleop bursts, map edits) and viewers "
+        "of which some read slowly and some reconnect",
+    )
     p.add_argument("--map", default="cluttered")
     p.add_argument("--rate-hz", dest="rate_hz", type=float, default=20.0)
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
@@ -79,6 +93,37 @@ async def _run_viewers(url: str, n: int, seconds: float, session: object) -> lis
     return viewers
 
 
+def _soak(args: argparse.Namespace) -> int:
+    from server.settings import SettingsError
+    from server.soak import SoakParams, run_soak
+
+    params = SoakParams(
+        viewers=50 if args.viewers is None else args.viewers,
+        seconds=600.0 if args.seconds is None else args.seconds,
+        map_spec=args.map,
+        rate_hz=args.rate_hz,
+    )
+    try:
+        params.check()
+        result = run_soak(params)
+    except (SettingsError, ValueError) as exc:
+        print(f"nfnav: error: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result))
+    else:
+        jit, lat = result["loop_jitter_ms"], result["latency_ms"]
+        print(
+            f"soak: {params.viewers} viewers, {params.seconds:g} s: loop jitter {jit}, "
+            f"latency {lat} ms, RSS growth {result['rss_growth_mb']} MB, errors "
+            f"{result['errors']}, dropped viewers {result['dropped_viewers']}, reconnects "
+            f"{result['reconnects']}"
+        )
+        for line in cast(list[str], result["error_samples"]):
+            print(f"  error: {line}")
+    return 0 if result["errors"] == 0 and result["dropped_viewers"] == 0 else 1
+
+
 def _bench(args: argparse.Namespace) -> int:
     import asyncio
 
@@ -88,6 +133,10 @@ def _bench(args: argparse.Namespace) -> int:
     from server.app import create_app
     from server.settings import SettingsError, load_settings
 
+    if args.soak:
+        return _soak(args)
+    args.viewers = 20 if args.viewers is None else args.viewers
+    args.seconds = 30.0 if args.seconds is None else args.seconds
     if args.viewers < 1 or args.seconds <= _WARMUP_S:
         print(f"nfnav: error: give --viewers >= 1 and --seconds > {_WARMUP_S:g}", file=sys.stderr)
         return 2

@@ -21,3 +21,12 @@ def test_bench_server_reports_latency_and_traffic(capsys: pytest.CaptureFixture[
 def test_bench_server_rejects_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench-server", "--viewers", "0"]) == 2
     assert "--viewers" in capsys.readouterr().err
+
+
+def test_bench_server_soak_rejects_bad_input_with_the_reason(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["bench-server", "--soak", "--seconds", "2", "--json"]) == 2
+    assert "must exceed the warm-up" in capsys.readouterr().err
+    assert main(["bench-server", "--soak", "--viewers", "0"]) == 2
+    assert "viewers must be at least 1" in capsys.readouterr().err
