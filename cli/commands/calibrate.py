@@ -1,12 +1,14 @@
 """``nfnav calibrate``: the sensor hub's magnetometer hard iron, by turning the robot in place.
 
-    nfnav calibrate --port URL --hub URL [--turn-rate DEG_S] [--turns N] [--json]
+    nfnav calibrate --port URL --hub URL [--turn-rate DEG_S] [--turns N] [--output FILE]
+                    [--json]
 
 The robot turns ``--turns`` times (default 1.25) at ``--turn-rate`` (default 20 °/s) on the
 spot: keep a metre clear around it and stay away from steel. The fit is planar (a ground
 robot turns about its vertical only): the vertical offset is not observable and is given as
 0. Prints the offset for ``--hard-iron`` (µT, body FRD), the horizontal field, the fit's RMS
-error and the sample count; ``--json`` prints one object with those keys. Exit status: 0
+error and the sample count; ``--json`` prints one object with those keys, and ``--output
+FILE`` writes it to FILE too (atomically: a crash leaves the old file or the new). Exit status: 0
 after a fit, 1 when the robot or hub cannot be reached or the fit is refused (the message
 says why), 2 on bad input.
 """
@@ -29,6 +31,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument("--hub", required=True, help="the sensor hub: a serial device or URL")
     p.add_argument("--turn-rate", dest="turn_rate", type=float, default=20.0, help="°/s")
     p.add_argument("--turns", type=float, default=1.25, help="full turns (0.5 to 5)")
+    p.add_argument("--output", help="also write the result as JSON to this file")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
     p.set_defaults(func=run)
 
@@ -37,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from core.drivers.backend import P3ATRobot
     from core.drivers.errors import DriverError
     from core.loc.errors import CalibrationError
-    from core.robot_calibration import calibrate_hard_iron
+    from core.robot_calibration import calibrate_hard_iron, calibration_to_dict, save_calibration
 
     rate = math.radians(args.turn_rate)
     if not (0.0 < abs(args.turn_rate) <= 100.0) or not (0.5 <= args.turns <= 5.0):
@@ -61,12 +64,14 @@ def run(args: argparse.Namespace) -> int:
     finally:
         robot.close()
     x, y, z = cal.offset_ut
-    out = {
-        "hard_iron_ut": [round(x, 4), round(y, 4), round(z, 4)],
-        "horizontal_field_ut": round(cal.field_ut, 3),
-        "rms_error_ut": round(cal.rms_error_ut, 3),
-        "samples": cal.n_samples,
-    }
+    out = calibration_to_dict(cal)
+    if args.output:
+        try:
+            save_calibration(cal, args.output)
+        except OSError as exc:
+            print(f"nfnav: cannot write {args.output}: {exc}; the result: {json.dumps(out)}",
+                  file=sys.stderr)  # fmt: skip
+            return 1
     if args.json:
         print(json.dumps(out))
     else:

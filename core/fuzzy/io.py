@@ -29,10 +29,10 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from core.atomic import write_atomic
 from core.fuzzy.errors import FuzzyConfigError
 from core.fuzzy.membership import PARAMETER_NAMES, MembershipFunction
 from core.fuzzy.network import InputVariable, Rule, TSNetwork
@@ -65,16 +65,8 @@ def load_network(source: str | os.PathLike[str] | Mapping[str, object]) -> TSNet
 
 def save_network(net: TSNetwork, path: str | os.PathLike[str]) -> None:
     """Write ``net`` as JSON; the file is replaced atomically (a reader never sees half)."""
-    target = Path(path)
     text = json.dumps(network_to_dict(net), indent=2, allow_nan=False) + "\n"
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, text)
 
 
 def network_to_dict(net: TSNetwork) -> dict[str, object]:

@@ -3,6 +3,7 @@
 from core.maps.aria_map import AriaImportOptions, import_aria_map, parse_aria_map
 from core.maps.errors import MapFileNotFoundError, MapFormatError
 from core.maps.geometry import first_obstacle_containing, point_in_obstacle
+from core.maps.imageio import DEFAULT_MAX_PIXELS
 from core.maps.jsonfmt import dumps_map, map_from_dict, map_to_dict
 from core.maps.loader import SUPPORTED_SUFFIXES, load_map, load_map_json, save_map_json
 from core.maps.model import (
@@ -23,6 +24,7 @@ from core.maps.stage_bitmap import import_stage_bitmap, stage_map_from_dark
 from core.maps.validate import validate_map
 
 __all__ = [
+    "DEFAULT_MAX_PIXELS",
     "SUPPORTED_SUFFIXES",
     "AccessPoint",
     "AriaImportOptions",

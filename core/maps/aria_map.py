@@ -18,12 +18,17 @@ The file is in millimetres and degrees, x right, y up; the map keeps metres and 
   Other cairns are counted in ``extras["ignored_cairns"]``. Names repeat in real files, so a
   repeated name gets a ``_2``, ``_3``... suffix; an empty name becomes the cairn type.
 
-The map draws its own walls, so ``boundary_walls`` is false.
+The map draws its own walls, so ``boundary_walls`` is false. Positions must lie within
+:data:`~core.maps.validate.COORDINATE_LIMIT_M` of the origin and ``Resolution`` be at least
+:data:`~core.maps.validate.MIN_CELL_M`; a zero-length ``ForbiddenLine`` or an empty
+``Sim.BoxObstacle`` has no extent and is skipped (counted in ``extras``). Lines are counted
+as editors count them (``\n``, ``\r\n`` or ``\r`` ends a line).
 """
 
 from __future__ import annotations
 
 import math
+import re
 import shlex
 from collections import Counter
 from dataclasses import dataclass, field
@@ -31,12 +36,16 @@ from pathlib import Path
 
 import numpy as np
 
-from core.maps.errors import MapFileNotFoundError, MapFormatError
+from core.maps.errors import MapFileNotFoundError, MapFormatError, shown
+from core.maps.geometry import polygon_area, polygon_self_intersection
 from core.maps.model import Bounds, Goal, Map, Obstacle, Point, StartPose
-from core.maps.raster import merge_rectangles
+from core.maps.raster import merge_cells
+from core.maps.validate import COORDINATE_LIMIT_M, MIN_CELL_M
 
 __all__ = ["AriaImportOptions", "import_aria_map", "parse_aria_map"]
 _MM_PER_M = 1000.0
+_LIMIT_MM = COORDINATE_LIMIT_M * _MM_PER_M
+_LINE_BREAK = re.compile(r"\r\n|\r|\n")
 
 _GOAL_TYPES = {"Goal", "GoalWithHeading"}
 _START_TYPES = {"RobotHome", "Dock"}
@@ -65,19 +74,32 @@ class _Parsed:
     start_types: set[str] = field(default_factory=lambda: set(_START_TYPES))
 
 
-def _numbers(text: str, count: int, where: str, src: str) -> list[float]:
+def _numbers(
+    text: str, count: int, where: str, src: str, *, positions: bool = False
+) -> list[float]:
+    """``count`` finite numbers; ``positions``: millimetres within the coordinate limit."""
     parts = text.split()
     try:
         values = [float(p) for p in parts]
     except ValueError:
         values = []
     if len(values) != count or not all(math.isfinite(v) for v in values):
-        raise MapFormatError(f"{where}: expected {count} numbers, got {text.strip()!r}", source=src)
+        shown_text = text.strip()
+        shown_text = shown_text if len(shown_text) <= 80 else shown_text[:77] + "..."
+        raise MapFormatError(f"{where}: expected {count} numbers, got {shown_text!r}", source=src)
+    if positions and not all(abs(v) <= _LIMIT_MM for v in values):
+        raise MapFormatError(
+            f"{where}: a position beyond +-{_LIMIT_MM:g} mm ({COORDINATE_LIMIT_M:g} m) in "
+            f"{text.strip()[:80]!r}; ARIA maps are in millimetres around their origin",
+            source=src,
+        )
     return values
 
 
 def _parse(text: str, src: str) -> _Parsed:
-    lines = text.splitlines()
+    lines = _LINE_BREAK.split(text)
+    if lines and lines[-1] == "":
+        lines.pop()
     if not lines or not lines[0].strip().startswith("2D-Map"):
         first = lines[0].strip() if lines else ""
         raise MapFormatError(
@@ -95,10 +117,10 @@ def _parse(text: str, src: str) -> _Parsed:
             continue
         where = f"line {number}"
         if section == "LINES":
-            x1, y1, x2, y2 = _numbers(line, 4, where, src)
+            x1, y1, x2, y2 = _numbers(line, 4, where, src, positions=True)
             out.lines_mm.append((x1, y1, x2, y2))
         elif section == "DATA":
-            x, y = _numbers(line, 2, where, src)
+            x, y = _numbers(line, 2, where, src, positions=True)
             out.points_mm.append((x, y))
         else:
             key, sep, rest = line.partition(":")
@@ -164,8 +186,8 @@ def parse_aria_map(
     corners: list[float] = []
     for lo_key, hi_key in (("MinPos", "MaxPos"), ("LineMinPos", "LineMaxPos")):
         if lo_key in p.header and hi_key in p.header:
-            lo = _numbers(" ".join(p.header[lo_key]), 2, lo_key, source)
-            hi = _numbers(" ".join(p.header[hi_key]), 2, hi_key, source)
+            lo = _numbers(" ".join(p.header[lo_key]), 2, lo_key, source, positions=True)
+            hi = _numbers(" ".join(p.header[hi_key]), 2, hi_key, source, positions=True)
             corners += [*lo, *hi]
     if not corners:
         raise MapFormatError(
@@ -179,17 +201,33 @@ def parse_aria_map(
     obstacles: list[Obstacle] = []
     skipped = 0
     for x1, y1, x2, y2 in p.lines_mm:
-        if (x1, y1) == (x2, y2):
-            skipped += 1  # a zero-length wall has no extent
+        line = _wall((x1, y1), (x2, y2), opts.wall_thickness_m)
+        if line.points[0] == line.points[1]:
+            skipped += 1  # a zero-length wall (in metres) has no extent
             continue
-        obstacles.append(_wall((x1, y1), (x2, y2), opts.wall_thickness_m))
+        obstacles.append(line)
 
     lattice_mm = opts.default_lattice_mm
     if "Resolution" in p.header:
         lattice_mm = _numbers(" ".join(p.header["Resolution"]), 1, "Resolution", source)[0]
         if lattice_mm <= 0:
             raise MapFormatError(f"Resolution: must be > 0 mm, got {lattice_mm}", source=source)
-    obstacles += _point_cells(p.points_mm, lattice_mm)
+        if lattice_mm < MIN_CELL_M * _MM_PER_M:
+            raise MapFormatError(
+                f"Resolution: {lattice_mm:g} mm is below {MIN_CELL_M * _MM_PER_M:g} mm; "
+                "the resolution is in millimetres",
+                source=source,
+            )
+    cells = _point_cells(p.points_mm, lattice_mm)
+    if cells and not all(
+        abs(v) <= COORDINATE_LIMIT_M for o in cells for point in o.points for v in point
+    ):
+        raise MapFormatError(
+            f"Resolution: cells of {lattice_mm:g} mm around the DATA points reach beyond "
+            f"+-{COORDINATE_LIMIT_M:g} m; the resolution is in millimetres",
+            source=source,
+        )
+    obstacles += cells
     n_point_rects = len(obstacles) - (len(p.lines_mm) - skipped)
 
     starts: list[StartPose] = []
@@ -197,15 +235,17 @@ def parse_aria_map(
     ignored: Counter[str] = Counter()
     used_starts: Counter[str] = Counter()
     used_goals: Counter[str] = Counter()
+    degenerate = 0
     for number, tokens in p.cairns:
         where = f"line {number}"
         if len(tokens) < 7 or tokens[5] != "ICON":
             raise MapFormatError(
-                f'{where}: expected Cairn: Type x y th "desc" ICON "name" ..., got {tokens!r}',
+                f'{where}: expected Cairn: Type x y th "desc" ICON "name" ..., got {shown(tokens)}',
                 source=source,
             )
         kind = tokens[0]
-        x, y, th_deg = _numbers(" ".join(tokens[1:4]), 3, where, source)
+        x, y = _numbers(" ".join(tokens[1:3]), 2, where, source, positions=True)
+        (th_deg,) = _numbers(tokens[3], 1, where, source)
         label = tokens[6] or kind
         if kind in p.goal_types:
             goals.append(Goal(_unique(label, used_goals), x / _MM_PER_M, y / _MM_PER_M))
@@ -215,18 +255,21 @@ def parse_aria_map(
             )
             starts.append(start)
         elif kind in ("ForbiddenLine", "Sim.BoxObstacle"):
-            ax, ay, bx, by = _numbers(" ".join(tokens[7:11]), 4, where, source)
+            ax, ay, bx, by = _numbers(" ".join(tokens[7:11]), 4, where, source, positions=True)
             theta = math.radians(th_deg)
             if kind == "ForbiddenLine":
                 a = _rotate_about((ax, ay), (x, y), theta)
                 b = _rotate_about((bx, by), (x, y), theta)
-                wall = _wall(a, b, opts.wall_thickness_m, id=f"forbidden_line_{number}")
-                obstacles.append(wall)
+                shape = _wall(a, b, opts.wall_thickness_m, id=f"forbidden_line_{number}")
             else:
                 box = [(min(ax, bx), min(ay, by)), (max(ax, bx), min(ay, by))]
                 box += [(max(ax, bx), max(ay, by)), (min(ax, bx), max(ay, by))]
                 pts = tuple(_mm_to_m(_rotate_about(q, (x, y), theta)) for q in box)
-                obstacles.append(Obstacle("polygon", pts, id=f"box_{number}"))
+                shape = Obstacle("polygon", pts, id=f"box_{number}")
+            if _degenerate(shape):
+                degenerate += 1  # no extent (once in metres): nothing to collide with
+                continue
+            obstacles.append(shape)
         else:
             ignored[kind] += 1
 
@@ -247,7 +290,20 @@ def parse_aria_map(
             "lattice_mm": lattice_mm,
             "point_rectangles": n_point_rects,
             "ignored_cairns": dict(ignored),
+            "degenerate_cairns_skipped": degenerate,
         },
+    )
+
+
+def _degenerate(o: Obstacle) -> bool:
+    """A line of zero length, or a box that is not a simple polygon of non-zero area (a box
+    a fraction of a nanometre wide collapses when rotated and rounded)."""
+    if o.kind == "polyline":
+        return o.points[0] == o.points[1]
+    return (
+        len(set(o.points)) < len(o.points)
+        or polygon_area([(x - o.points[0][0], y - o.points[0][1]) for x, y in o.points]) == 0.0
+        or polygon_self_intersection(o.points) is not None
     )
 
 
@@ -268,11 +324,10 @@ def _point_cells(points_mm: list[tuple[float, float]], lattice_mm: float) -> lis
     # Row = lattice step in y from the lowest point, so rows grow northwards here.
     cols = np.rint((pts[:, 0] - x_ref) / lattice_mm).astype(np.int64)
     rows = np.rint((pts[:, 1] - y_ref) / lattice_mm).astype(np.int64)
-    grid = np.zeros((int(rows.max()) + 1, int(cols.max()) + 1), dtype=np.bool_)
-    grid[rows, cols] = True
     half = 0.5 * lattice_mm
     out = []
-    for r0, r1, c0, c1 in merge_rectangles(grid):
+    # Sparse: points far apart (a stray point kilometres away) need no raster between them.
+    for r0, r1, c0, c1 in merge_cells(rows, cols):
         xa = (x_ref + c0 * lattice_mm - half) / _MM_PER_M
         xb = (x_ref + c1 * lattice_mm - half) / _MM_PER_M
         ya = (y_ref + r0 * lattice_mm - half) / _MM_PER_M

@@ -8,14 +8,38 @@
 
 Every message names where the problem is (a field path such as ``obstacles[2].radius_m`` or
 a line number), the offending value, and how to fix it. One error may carry several
-problems: validation reports all it finds, not just the first.
+problems: validation reports all it finds, not just the first. Offending values are shown
+with :func:`shown`, so a hostile file cannot make a message huge (or slow to build).
 """
 
 from __future__ import annotations
 
+import reprlib
 from collections.abc import Sequence
 
-__all__ = ["MapFileNotFoundError", "MapFormatError"]
+__all__ = ["MapFileNotFoundError", "MapFormatError", "shown"]
+
+
+class _ShortRepr(reprlib.Repr):
+    def repr_int(self, x: int, level: int) -> str:
+        if x.bit_length() > 128:  # repr() of a huge int is slow, or refused past 4300 digits
+            digits = int(x.bit_length() * 0.30103)  # log10(2)
+            return f"{'-' if x < 0 else ''}<an integer of about {digits} digits>"
+        return super().repr_int(x, level)
+
+
+_SHORT = _ShortRepr()
+_SHORT.maxlevel = 3
+_SHORT.maxlist = _SHORT.maxtuple = _SHORT.maxdict = _SHORT.maxset = 6
+_SHORT.maxstring = _SHORT.maxother = 60
+_SHORT.maxlong = 40
+
+
+def shown(value: object, limit: int = 120) -> str:
+    """``repr(value)`` for an error message: nesting, lengths and digits cut short (with
+    ``...``), at most about ``limit`` characters, never expensive."""
+    text = _SHORT.repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class MapFormatError(ValueError):

@@ -74,9 +74,16 @@ def point_in_obstacle(x_m: float, y_m: float, obstacle: Obstacle) -> bool:
 
 
 def obstacle_boxes(obstacles: Sequence[Obstacle]) -> np.ndarray:
-    """Axis-aligned boxes ``float64[n, 4]`` = ``(xmin, ymin, xmax, ymax)`` around each body."""
+    """Axis-aligned boxes ``float64[n, 4]`` = ``(xmin, ymin, xmax, ymax)`` around each body.
+
+    An obstacle without points (malformed; validation reports it) gets an empty box,
+    ``(inf, inf, -inf, -inf)``, which holds no point.
+    """
     boxes = np.empty((len(obstacles), 4), dtype=np.float64)
     for k, o in enumerate(obstacles):
+        if not o.points:
+            boxes[k] = (math.inf, math.inf, -math.inf, -math.inf)
+            continue
         xs = [p[0] for p in o.points]
         ys = [p[1] for p in o.points]
         pad = (

@@ -3,6 +3,13 @@
 The array is ``uint8`` of shape ``(rows, columns, channels)``, row 0 the top of the image as
 stored in the file. Palette images are expanded to RGB(A); 1-bit images become 0/255 grey.
 Images with more than 8 bits per channel are refused rather than silently rescaled.
+
+An image is refused *before* its pixels are decoded when its header declares more than
+``max_pixels`` pixels (default :data:`DEFAULT_MAX_PIXELS`): a tiny compressed file may
+declare a 60000 x 60000 image, and decoding it would take gigabytes. Decoding needs about
+``channels`` bytes per pixel twice over (Pillow's buffer and the array), so the default
+costs at most ~800 MB for an RGBA image. Pillow has its own, larger, limit
+(``PIL.Image.MAX_IMAGE_PIXELS`` x 2, about 179 million pixels) which also applies.
 """
 
 from __future__ import annotations
@@ -11,21 +18,51 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-from PIL import Image, UnidentifiedImageError
+from PIL import Image
 
 from core.maps.errors import MapFileNotFoundError, MapFormatError
 
-__all__ = ["read_image_u8"]
+__all__ = ["DEFAULT_MAX_PIXELS", "read_image_u8"]
+
+DEFAULT_MAX_PIXELS = 100_000_000
+"""The default cap on width x height of an image to import (100 megapixels: a 10 km x 10 km
+floor at 1 m per pixel, or 500 m x 500 m at 5 cm)."""
 
 _DIRECT_MODES = {"L", "LA", "RGB", "RGBA"}
 
 
-def read_image_u8(path: Path) -> npt.NDArray[np.uint8]:
-    """The image's channels as ``uint8[rows, columns, channels]``."""
-    if not path.is_file():
+def _check_max_pixels(max_pixels: int) -> None:
+    if isinstance(max_pixels, bool) or not isinstance(max_pixels, int) or max_pixels < 1:
+        raise ValueError(f"max_pixels must be a positive whole number, got {max_pixels!r}")
+
+
+def read_image_u8(path: Path, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> npt.NDArray[np.uint8]:
+    """The image's channels as ``uint8[rows, columns, channels]``.
+
+    Raises :class:`MapFormatError` for a file that is not a readable 8-bit image, or that
+    declares more than ``max_pixels`` pixels (checked from the header, before decoding).
+    """
+    _check_max_pixels(max_pixels)
+    try:
+        exists = path.is_file()
+    except OSError as exc:  # e.g. a name longer than the file system allows
+        raise MapFormatError(f"image: cannot open {str(path)[:80]!r} ({exc.strerror})") from None
+    if not exists:
         raise MapFileNotFoundError(str(path))
     try:
         with Image.open(path) as opened:
+            width, height = opened.size  # from the header: nothing decoded yet
+            if width < 1 or height < 1:
+                raise MapFormatError(
+                    f"image: {width} x {height} pixels has no pixels to read", source=str(path)
+                )
+            if width * height > max_pixels:
+                raise MapFormatError(
+                    f"image: {width} x {height} = {width * height} pixels is more than the "
+                    f"limit of {max_pixels} pixels; crop or downscale the image (or raise "
+                    "max_pixels if the machine has the memory)",
+                    source=str(path),
+                )
             opened.load()
             img: Image.Image = opened
             mode = img.mode
@@ -37,15 +74,30 @@ def read_image_u8(path: Path) -> npt.NDArray[np.uint8]:
                 img = img.convert("RGBA")
             elif mode not in _DIRECT_MODES:
                 raise MapFormatError(
-                    f"image mode {mode!r} is not supported (8-bit grey or RGB expected); "
+                    f"image: mode {mode!r} is not supported (8-bit grey or RGB expected); "
                     "save the image as an 8-bit greyscale PNG or PGM",
                     source=str(path),
                 )
             data = np.asarray(img, dtype=np.uint8)
-    except (UnidentifiedImageError, OSError) as exc:
+    except MapFormatError:
+        raise
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        # Pillow's own limit (its warning, when warnings are errors, as in the tests).
         raise MapFormatError(
-            f"cannot read the image ({exc}); is it a PNG or PGM file?", source=str(path)
-        ) from exc
+            f"image: refused by Pillow's decompression-bomb check ({exc}); crop or downscale "
+            "the image",
+            source=str(path),
+        ) from None
+    except Exception as exc:
+        # Pillow reports a corrupt or truncated file with many exception types (OSError,
+        # ValueError, SyntaxError, EOFError, struct.error, zlib.error, IndexError, ...),
+        # depending on the plugin and where the data goes wrong. Only Pillow runs in the
+        # block above, so each of them means "this file is not a readable image".
+        raise MapFormatError(
+            f"image: cannot read the image ({type(exc).__name__}: {str(exc)[:160]}); "
+            "is it a PNG or PGM file?",
+            source=str(path),
+        ) from None
     if data.ndim == 2:
         data = data[:, :, np.newaxis]
     return data

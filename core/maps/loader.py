@@ -20,16 +20,19 @@ from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
+from core.atomic import write_atomic
 from core.maps.aria_map import import_aria_map
-from core.maps.errors import MapFileNotFoundError, MapFormatError
+from core.maps.errors import MapFileNotFoundError, MapFormatError, shown
+from core.maps.imageio import DEFAULT_MAX_PIXELS
 from core.maps.jsonfmt import dumps_map, map_from_dict
 from core.maps.model import Map
 from core.maps.ros_map import import_ros_map
 from core.maps.stage_bitmap import import_stage_bitmap
 from core.maps.validate import validate_map
 
-__all__ = ["SUPPORTED_SUFFIXES", "load_map", "load_map_json", "save_map_json"]
+__all__ = ["SUPPORTED_SUFFIXES", "load_map", "load_map_json", "parse_json_text", "save_map_json"]
 
 SUPPORTED_SUFFIXES: Mapping[str, str] = MappingProxyType(
     {
@@ -52,21 +55,45 @@ def load_map_json(path: str | Path) -> Map:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise MapFormatError(f"cannot read the file ({exc})", source=str(path)) from exc
+    return map_from_dict(parse_json_text(text, source=str(path)), source=str(path))
+
+
+def parse_json_text(text: str, *, source: str = "") -> Any:
+    """The parsed JSON document; anything that is not JSON raises :class:`MapFormatError`.
+
+    Besides syntax errors that covers what :func:`json.loads` refuses with other
+    exceptions: nesting deeper than Python's recursion limit and integers longer than
+    Python's digit limit (4300 digits).
+    """
     try:
-        document = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise MapFormatError(
-            f"line {exc.lineno} column {exc.colno}: not valid JSON ({exc.msg})", source=str(path)
+            f"line {exc.lineno} column {exc.colno}: not valid JSON ({exc.msg})", source=source
         ) from None
-    return map_from_dict(document, source=str(path))
+    except RecursionError:
+        raise MapFormatError(
+            "(document): arrays or objects are nested too deeply to read; a map nests at "
+            "most four levels (obstacles[i].points[j])",
+            source=source,
+        ) from None
+    except ValueError as exc:  # int() digit limit: a number literal of thousands of digits
+        raise MapFormatError(
+            f"(document): a number is too long to read ({exc}); write it with fewer digits",
+            source=source,
+        ) from None
 
 
 def save_map_json(m: Map, path: str | Path) -> None:
-    """Validate the map and write it as an nfnav JSON file (so every saved file loads)."""
+    """Validate the map and write it as an nfnav JSON file (so every saved file loads).
+
+    The file is replaced atomically (:func:`core.atomic.write_atomic`): a crash mid-save
+    leaves the previous version, never a half-written file.
+    """
     problems = validate_map(m)
     if problems:
-        raise MapFormatError(problems, source=f"map {m.name!r} (not saved)")
-    Path(path).write_text(dumps_map(m), encoding="utf-8")
+        raise MapFormatError(problems, source=f"map {shown(m.name)} (not saved)")
+    write_atomic(path, dumps_map(m))
 
 
 def load_map(
@@ -75,12 +102,14 @@ def load_map(
     size_m: tuple[float, float] | None = None,
     resolution_m: float | None = None,
     name: str | None = None,
+    max_pixels: int = DEFAULT_MAX_PIXELS,
 ) -> Map:
     """Read any supported map file, chosen by suffix (see the module docstring).
 
     ``size_m`` (width, height in metres) or ``resolution_m`` (metres per pixel) scale a
     bitmap and are refused for other formats, which carry their own scale. ``name`` replaces
-    the map's name (importers default to the file's stem).
+    the map's name (importers default to the file's stem). ``max_pixels`` caps the width x
+    height of an image (a bitmap, or a ROS map's); it is checked before decoding.
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -100,9 +129,11 @@ def load_map(
             source=str(path),
         )
     if is_bitmap:
-        return import_stage_bitmap(path, size_m=size_m, resolution_m=resolution_m, name=name)
+        return import_stage_bitmap(
+            path, size_m=size_m, resolution_m=resolution_m, name=name, max_pixels=max_pixels
+        )
     if suffix in (".yaml", ".yml"):
-        return import_ros_map(path, name=name)
+        return import_ros_map(path, name=name, max_pixels=max_pixels)
     if suffix == ".map":
         return import_aria_map(path, name=name)
     m = load_map_json(path)

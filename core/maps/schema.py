@@ -9,12 +9,16 @@ resolve, simple polygons) live in :mod:`core.maps.validate`, which works on the 
 
 from __future__ import annotations
 
+import re
 from typing import Annotated, Any, Literal
 
 from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, ValidationError
 
+from core.maps.errors import shown
+
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "OBSTACLE_TYPES", "MapDocument", "describe_errors"]
 
+_PLAIN_KEY = re.compile(r"[A-Za-z0-9_\-]{1,60}")
 FORMAT_NAME = "nfnav-map"
 FORMAT_VERSION = 1
 OBSTACLE_TYPES = ("polygon", "rectangle", "polyline", "circle")
@@ -141,6 +145,9 @@ def _path(loc: tuple[int | str, ...]) -> str:
     """``('obstacles', 2, 'radius_m')`` -> ``obstacles[2].radius_m``."""
     out = ""
     for part in loc:
+        if isinstance(part, str) and not _PLAIN_KEY.fullmatch(part):
+            out += f"[{shown(part, 60)}]"  # a key from the file: blank, invisible or long
+            continue
         out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else part)
     return out or "(document)"
 
@@ -164,31 +171,31 @@ def _describe(error: Any) -> str:
         allowed = f" (allowed: {', '.join(owner.model_fields)})" if owner else ""
         return f"{where}: unknown field{allowed}; remove it or fix its spelling"
     if kind == "union_tag_invalid":
-        return f"{where}.type: unknown obstacle type {ctx.get('tag')!r} (types: {types})"
+        return f"{where}.type: unknown obstacle type {shown(ctx.get('tag'))} (types: {types})"
     if kind == "union_tag_not_found":
         return f"{where}.type: required field is missing; add one of: {types}"
     if kind == "literal_error":
-        return f"{where}: must be {ctx.get('expected')}, got {got!r}"
+        return f"{where}: must be {ctx.get('expected')}, got {shown(got)}"
     if kind == "greater_than":
-        return f"{where}: must be > {_num(ctx.get('gt'))}, got {got!r}"
+        return f"{where}: must be > {_num(ctx.get('gt'))}, got {shown(got)}"
     if kind == "greater_than_equal":
-        return f"{where}: must be >= {_num(ctx.get('ge'))}, got {got!r}"
+        return f"{where}: must be >= {_num(ctx.get('ge'))}, got {shown(got)}"
     if kind in ("float_type", "float_parsing", "finite_number"):
-        return f"{where}: must be a finite number, got {got!r}"
+        return f"{where}: must be a finite number, got {shown(got)}"
     if kind in ("int_type", "int_parsing", "int_from_float"):
-        return f"{where}: must be an integer, got {got!r}"
+        return f"{where}: must be an integer, got {shown(got)}"
     if kind == "string_type":
-        return f"{where}: must be a string, got {got!r}"
+        return f"{where}: must be a string, got {shown(got)}"
     if kind == "bool_type":
-        return f"{where}: must be true or false, got {got!r}"
+        return f"{where}: must be true or false, got {shown(got)}"
     if kind in ("list_type", "tuple_type"):
         what = "a point [x, y]" if _is_point(loc) else "a list"
-        return f"{where}: must be {what}, got {got!r}"
+        return f"{where}: must be {what}, got {shown(got)}"
     if kind in ("too_long", "too_short") and _is_point(loc):
-        return f"{where}: must be a point [x, y] (two numbers), got {got!r}"
+        return f"{where}: must be a point [x, y] (two numbers), got {shown(got)}"
     if kind in ("model_type", "model_attributes_type", "dict_type"):
-        return f"{where}: must be an object {{...}}, got {got!r}"
-    return f"{where}: {error['msg']}, got {got!r}"
+        return f"{where}: must be an object {{...}}, got {shown(got)}"
+    return f"{where}: {error['msg']}, got {shown(got)}"
 
 
 def _is_point(loc: tuple[int | str, ...]) -> bool:

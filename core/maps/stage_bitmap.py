@@ -14,6 +14,11 @@ Instead of a size one may give ``resolution_m`` (metres per pixel, both axes); t
 measures ``(x1 - x0) * resolution_m`` by ``(y1 - y0) * resolution_m``. Obstacle pixels become a
 few axis-aligned rectangles (:func:`core.maps.raster.merge_rectangles`). A bitmap carries no
 starts or goals: the map has none, callers add them.
+
+A scale is refused when a pixel would measure less than
+:data:`~core.maps.validate.MIN_CELL_M` or the map would reach beyond
+:data:`~core.maps.validate.COORDINATE_LIMIT_M`; an image that declares more than
+``max_pixels`` pixels is refused before it is decoded (:mod:`core.maps.imageio`).
 """
 
 from __future__ import annotations
@@ -25,9 +30,10 @@ import numpy as np
 import numpy.typing as npt
 
 from core.maps.errors import MapFormatError
-from core.maps.imageio import read_image_u8
+from core.maps.imageio import DEFAULT_MAX_PIXELS, read_image_u8
 from core.maps.model import Bounds, Map, rectangle
 from core.maps.raster import merge_rectangles
+from core.maps.validate import COORDINATE_LIMIT_M, MIN_CELL_M
 
 __all__ = ["DARK_MAX", "import_stage_bitmap", "stage_map_from_dark"]
 
@@ -41,10 +47,13 @@ def import_stage_bitmap(
     size_m: tuple[float, float] | None = None,
     resolution_m: float | None = None,
     name: str | None = None,
+    max_pixels: int = DEFAULT_MAX_PIXELS,
 ) -> Map:
-    """Read a bitmap file into a :class:`Map`; exactly one of ``size_m``/``resolution_m``."""
+    """Read a bitmap file into a :class:`Map`; exactly one of ``size_m``/``resolution_m``.
+
+    ``max_pixels`` caps the image's width x height (checked before decoding)."""
     path = Path(path)
-    pixels = read_image_u8(path)
+    pixels = read_image_u8(path, max_pixels=max_pixels)
     dark = pixels[:, :, 0] <= DARK_MAX
     return stage_map_from_dark(
         dark,
@@ -75,7 +84,7 @@ def stage_map_from_dark(
     cols = np.flatnonzero(dark.any(axis=0))
     if rows.size == 0:
         raise MapFormatError(
-            f"no obstacle pixels (first channel <= {DARK_MAX}); "
+            f"image: no obstacle pixels (first channel <= {DARK_MAX}); "
             "Stage sizes the map by its dark pixels, so an all-free image has no extent",
             source=source_label,
         )
@@ -86,15 +95,28 @@ def stage_map_from_dark(
         sx, sy = float(size_m[0]), float(size_m[1])
         if not (math.isfinite(sx) and math.isfinite(sy) and sx > 0 and sy > 0):
             raise MapFormatError(
-                f"size must be two positive metres, got {size_m}", source=source_label
+                f"size: must be two positive metres, got {size_m}", source=source_label
             )
     else:
         res = float(resolution_m) if resolution_m is not None else math.nan
         if not (math.isfinite(res) and res > 0):
             raise MapFormatError(
-                f"resolution must be positive metres per pixel, got {res}", source=source_label
+                f"resolution: must be positive metres per pixel, got {res}", source=source_label
             )
         sx, sy = w_px * res, h_px * res
+    cell_x_m, cell_y_m = sx / w_px, sy / h_px
+    if min(cell_x_m, cell_y_m) < MIN_CELL_M:
+        raise MapFormatError(
+            f"scale: a pixel would measure {min(cell_x_m, cell_y_m):g} m, less than "
+            f"{MIN_CELL_M:g} m; give the size or resolution in metres",
+            source=source_label,
+        )
+    if max(sx, sy) / 2 > COORDINATE_LIMIT_M:
+        raise MapFormatError(
+            f"scale: the map would measure {sx:g} x {sy:g} m, beyond +-{COORDINATE_LIMIT_M:g} m; "
+            "give the size or resolution in metres",
+            source=source_label,
+        )
 
     def x_at(c: int) -> float:  # left edge of box column c (box-relative)
         return -sx / 2 + c * sx / w_px

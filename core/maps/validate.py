@@ -8,7 +8,9 @@ Rules: bounds non-empty; the robot is a known one; polygons have >= 3 distinct v
 non-zero area and no self-intersection; polylines have >= 2 points and no zero-length
 segment; sizes are positive; obstacle ids, start names, goal names and access point names are
 unique; starts and goals lie inside the bounds and outside every obstacle; scenarios name
-existing starts and goals. Obstacles and access points may extend beyond the bounds.
+existing starts and goals. Obstacles and access points may extend beyond the bounds. Every
+coordinate and size lies within :data:`COORDINATE_LIMIT_M` of the origin (an obstacle
+beyond it is reported and not checked further: its geometry would overflow).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from core.maps.errors import shown
 from core.maps.geometry import (
     first_obstacle_containing,
     obstacle_boxes,
@@ -26,7 +29,16 @@ from core.maps.geometry import (
 from core.maps.model import Map, Obstacle
 from core.robots import robot_names
 
-__all__ = ["fmt_num", "validate_map"]
+__all__ = ["COORDINATE_LIMIT_M", "MIN_CELL_M", "fmt_num", "validate_map"]
+
+COORDINATE_LIMIT_M = 1e7
+"""Coordinates and sizes of a map lie within +-this many metres (10 000 km: UTM eastings and
+northings fit). Beyond it the products in the geometry tests overflow, and a pixel or
+lattice cell of :data:`MIN_CELL_M` would no longer be distinguishable from its neighbour."""
+
+MIN_CELL_M = 1e-6
+"""The smallest pixel or lattice cell an importer accepts (a micrometre): smaller cells
+round away at map coordinates and give zero-size obstacles."""
 
 
 def fmt_num(value: float) -> str:
@@ -48,9 +60,17 @@ def validate_map(m: Map) -> list[str]:
         problems.append(
             f"bounds: ymax ({fmt_num(b.ymax_m)}) must be greater than ymin ({fmt_num(b.ymin_m)})"
         )
+    for name, value in (
+        ("xmin", b.xmin_m),
+        ("ymin", b.ymin_m),
+        ("xmax", b.xmax_m),
+        ("ymax", b.ymax_m),
+    ):
+        if not abs(value) <= COORDINATE_LIMIT_M:
+            problems.append(f"bounds.{name}: {_beyond(value)}")
     robots = robot_names()
     if m.robot not in robots:
-        problems.append(f"robot: unknown robot {m.robot!r} (robots: {', '.join(robots)})")
+        problems.append(f"robot: unknown robot {shown(m.robot)} (robots: {', '.join(robots)})")
     for i, obstacle in enumerate(m.obstacles):
         problems.extend(_obstacle_problems(f"obstacles[{i}]", obstacle))
     problems.extend(_duplicates("obstacles", "id", (o.id for o in m.obstacles), skip_empty=True))
@@ -74,11 +94,13 @@ def validate_map(m: Map) -> list[str]:
     goal_names = [g.name for g in m.goals]
     for i, sc in enumerate(m.scenarios):
         if sc.start not in start_names:
-            known = ", ".join(start_names) or "none defined"
-            problems.append(f"scenarios[{i}].start: unknown start {sc.start!r} (starts: {known})")
+            known = _listing(start_names)
+            problems.append(
+                f"scenarios[{i}].start: unknown start {shown(sc.start)} (starts: {known})"
+            )
         if sc.goal not in goal_names:
-            known = ", ".join(goal_names) or "none defined"
-            problems.append(f"scenarios[{i}].goal: unknown goal {sc.goal!r} (goals: {known})")
+            known = _listing(goal_names)
+            problems.append(f"scenarios[{i}].goal: unknown goal {shown(sc.goal)} (goals: {known})")
     return problems
 
 
@@ -92,7 +114,7 @@ def _place_problems(
     out.extend(_outside_bounds(m, where, x, y))
     k = first_obstacle_containing(x, y, m.obstacles, boxes)
     if k is not None:
-        label = f" (id {m.obstacles[k].id!r})" if m.obstacles[k].id else ""
+        label = f" (id {shown(m.obstacles[k].id)})" if m.obstacles[k].id else ""
         out.append(
             f"{where}: ({fmt_num(x)}, {fmt_num(y)}) lies inside obstacles[{k}]{label}; "
             "move it into free space"
@@ -103,6 +125,11 @@ def _place_problems(
 def _outside_bounds(m: Map, where: str, x: float, y: float) -> list[str]:
     b = m.bounds
     out = []
+    for axis, value in (("x", x), ("y", y)):
+        if not abs(value) <= COORDINATE_LIMIT_M:
+            out.append(f"{where}.{axis}: {_beyond(value)}")
+    if out:
+        return out
     if not b.xmin_m <= x <= b.xmax_m:
         out.append(
             f"{where}.x: {float(x)!r} is outside bounds [{fmt_num(b.xmin_m)}, {fmt_num(b.xmax_m)}]"
@@ -116,8 +143,23 @@ def _outside_bounds(m: Map, where: str, x: float, y: float) -> list[str]:
     return out
 
 
+def _beyond(value: float) -> str:
+    return (
+        f"{float(value)!r} is beyond +-{COORDINATE_LIMIT_M:g} m; maps are in metres around "
+        "their origin, so move the map (or convert its units)"
+    )
+
+
 def _obstacle_problems(where: str, o: Obstacle) -> list[str]:
     pts = o.points
+    for i, p in enumerate(pts):
+        for axis, value in zip("xy", p, strict=True):
+            if not abs(value) <= COORDINATE_LIMIT_M:
+                at = f"{where}.center" if o.kind == "circle" else f"{where}.points[{i}]"
+                return [f"{at}.{axis}: {_beyond(value)}"]
+    for size_name, size in (("radius_m", o.radius_m), ("thickness_m", o.thickness_m)):
+        if not abs(size) <= COORDINATE_LIMIT_M:
+            return [f"{where}.{size_name}: {_beyond(size)}"]
     if o.kind == "circle":
         if len(pts) != 1:
             return [f"{where}: a circle has exactly one centre point, got {len(pts)}"]
@@ -156,7 +198,10 @@ def _obstacle_problems(where: str, o: Obstacle) -> list[str]:
             f"{where}.points: polygon is self-intersecting (edge {i} meets edge {j}); "
             "order the vertices around the outline, or split it into simple polygons"
         ]
-    if polygon_area(pts) == 0.0:
+    # About the first vertex: the shoelace's products of absolute coordinates cancel (to
+    # exactly 0) for small cells far from the origin, e.g. 5 cm cells at UTM coordinates.
+    x0, y0 = pts[0]
+    if polygon_area([(x - x0, y - y0) for x, y in pts]) == 0.0:
         return [f"{where}.points: polygon has zero area (its points are collinear)"]
     return []
 
@@ -171,7 +216,7 @@ def _duplicates(
             continue
         if v in first:
             out.append(
-                f"{field}[{i}].{key}: duplicate {key} {v!r} (also {field}[{first[v]}]); "
+                f"{field}[{i}].{key}: duplicate {key} {shown(v)} (also {field}[{first[v]}]); "
                 f"{key}s must be unique"
             )
         else:
@@ -181,3 +226,12 @@ def _duplicates(
 
 def _pt(p: tuple[float, float]) -> str:
     return f"[{fmt_num(p[0])}, {fmt_num(p[1])}]"
+
+
+def _listing(names: list[str], most: int = 10) -> str:
+    """Names for a message: at most ``most`` of them, each cut short."""
+    if not names:
+        return "none defined"
+    shown_names = [n if len(n) <= 40 else n[:37] + "..." for n in names[:most]]
+    more = f" and {len(names) - most} more" if len(names) > most else ""
+    return ", ".join(shown_names) + more

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -12,11 +13,14 @@ from cli.main import main
 from core.drivers.emulator import DeviceServer, EmulatorConfig, P3ATDevice
 from core.drivers.hub import HubDevice, HubEmulatorConfig
 from core.maps.model import Bounds, Map
+from core.robot_calibration import load_calibration
 from core.sim.sensors import SensorParams
 from core.types import Pose2D
 
 
-def test_calibrate_recovers_the_hubs_hard_iron(capsys: pytest.CaptureFixture[str]) -> None:
+def test_calibrate_recovers_the_hubs_hard_iron(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
     world = Map("open", Bounds(-5.0, -5.0, 5.0, 5.0), ())
     robot = P3ATDevice(world, Pose2D(0.0, 0.0, 0.3), EmulatorConfig())
     hub = HubDevice(robot.simulator, world, HubEmulatorConfig(seed=2), steps_sim=False)
@@ -27,7 +31,7 @@ def test_calibrate_recovers_the_hubs_hard_iron(capsys: pytest.CaptureFixture[str
     ):
         code = main(
             ["calibrate", "--port", srv.url, "--hub", hub_srv.url, "--turn-rate", "60",
-             "--turns", "1.2", "--json"]
+             "--turns", "1.2", "--output", str(tmp_path / "hard_iron.json"), "--json"]
         )  # fmt: skip
         deadline = time.monotonic() + 2.0  # the STOP ramps the turn down
         while time.monotonic() < deadline:
@@ -44,6 +48,9 @@ def test_calibrate_recovers_the_hubs_hard_iron(capsys: pytest.CaptureFixture[str
     assert out["hard_iron_ut"][2] == 0.0
     assert out["samples"] > 200 and out["rms_error_ut"] < 1.5
     assert abs(turn) < 1e-3  # the robot was stopped at the end
+    saved = load_calibration(tmp_path / "hard_iron.json")  # the same result, on disk
+    assert list(saved.offset_ut) == pytest.approx(out["hard_iron_ut"], abs=1e-4)
+    assert saved.n_samples == out["samples"]
 
 
 def test_calibrate_needs_a_hub_that_answers(capsys: pytest.CaptureFixture[str]) -> None:

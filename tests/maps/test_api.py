@@ -9,6 +9,7 @@ from core.maps import MapFileNotFoundError, MapFormatError
 def test_public_names_are_pinned() -> None:
     assert sorted(core.maps.__all__) == sorted(
         [
+            "DEFAULT_MAX_PIXELS",
             "SUPPORTED_SUFFIXES",
             "AccessPoint",
             "AriaImportOptions",

@@ -93,9 +93,9 @@ def test_a_bitmap_needs_exactly_one_scale(tmp_path: Path) -> None:
     assert "--resolution M" in str(info.value) and "plan.png" in str(info.value)
     with pytest.raises(MapFormatError, match="exactly one"):
         import_stage_bitmap(path, size_m=(8, 2), resolution_m=0.1)
-    with pytest.raises(MapFormatError, match="size must be two positive metres"):
+    with pytest.raises(MapFormatError, match="size: must be two positive metres"):
         import_stage_bitmap(path, size_m=(8, -2))
-    with pytest.raises(MapFormatError, match="resolution must be positive"):
+    with pytest.raises(MapFormatError, match="resolution: must be positive"):
         import_stage_bitmap(path, resolution_m=0.0)
 
 

@@ -294,7 +294,11 @@ class LineDecoder:
             end = self._buffer.find(b"\n")
             if end < 0:
                 if len(self._buffer) > MAX_LINE_BYTES:  # no line break in sight: resync
-                    self._discard(len(self._buffer))
+                    # Keep a line that may have started at the last '$' (a line holds one
+                    # '$'), else its first bytes would go with the garbage before it.
+                    start = self._buffer.rfind(b"$")
+                    keep = len(self._buffer) - start if start >= 0 else 0
+                    self._discard(len(self._buffer) - (keep if keep < MAX_LINE_BYTES else 0))
                 break
             line = bytes(self._buffer[: end + 1])
             del self._buffer[: end + 1]
