@@ -3,9 +3,12 @@
 ``create_app(settings)`` builds one robot session (the simulator, or a P3-AT it connects to
 for ``backend="p3at"``; navigator from ``core.nav.registry``; control loop) and starts its
 run-loop task with the app's lifespan.
-Errors of :mod:`server.errors` become ``{"type": "error", "detail": ...}`` with their
-status code. With ``settings.viser`` the 3D view (:mod:`server.viser_view`) runs for the
-app's lifetime too. The built web client (``server/web_dist``, built from ``web/``), when
+Every error (those of :mod:`server.errors`, FastAPI's validation errors, unknown paths,
+oversized bodies) becomes ``{"type": "error", "detail": ...}`` with its status code
+(:mod:`server.api.responses`); the protections of :mod:`server.api.security` (security
+headers, body limit, CORS only when origins are configured) wrap the app.
+With ``settings.viser`` the 3D view (:mod:`server.viser_view`) runs for the app's lifetime
+too. The built web client (``server/web_dist``, built from ``web/``), when
 present, is served at ``/``.
 """
 
@@ -17,18 +20,18 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from fastapi import FastAPI, Request
-from fastapi.responses import JSONResponse
-from fastapi.staticfiles import StaticFiles
+from fastapi import FastAPI
 
 import server
 from core.bench.runner import default_maps_dir
 from core.drivers.backend import P3ATRobot
 from core.maps import Map, MapFormatError, load_map
 from core.robots import load_robot, robot_names
+from server.api.responses import install_error_handlers
 from server.api.routes import lease, maps, mode, params, run, state, tuning, world
-from server.errors import ControlDenied, SessionError
+from server.api.security import RateLimiter, install_security
 from server.maps_store import MapStore
+from server.page import mount_page
 from server.session import RobotSession
 from server.settings import Settings, SettingsError
 from server.view3d_proxy import router as view3d_router
@@ -132,17 +135,11 @@ def create_app(settings: Settings) -> FastAPI:
     app.state.session = session
     app.state.viser = view
     app.state.store = MapStore(default_maps_dir(), settings.maps_dir)
-
-    @app.exception_handler(SessionError)
-    async def _session_error(_r: Request, exc: SessionError) -> JSONResponse:
-        return JSONResponse({"type": "error", "detail": str(exc)}, status_code=exc.status_code)
-
-    @app.exception_handler(ControlDenied)
-    async def _denied(_r: Request, exc: ControlDenied) -> JSONResponse:
-        return JSONResponse({"type": "error", "detail": str(exc)}, status_code=exc.status_code)
-
+    app.state.lease_limiter = RateLimiter(settings.lease_rate_per_s, settings.lease_burst)
+    install_error_handlers(app)
+    install_security(app, settings)
     _add_routes(app)
     web_dir = settings.web_dir or default_web_dir()
     if (web_dir / "index.html").is_file():
-        app.mount("/", StaticFiles(directory=web_dir, html=True), name="web")
+        mount_page(app, web_dir, settings)
     return app

@@ -5,8 +5,11 @@
     ├── NotFoundError       no such map, obstacle or resource (404)
     └── InvalidInputError   the body is well-formed but its values are unusable (422)
     ControlDenied           missing token or another client holds the lease (401/403/409)
+    └── RateLimited         too many requests from one address (429, with Retry-After)
 
-Every message says what to change.
+Every message says what to change. :mod:`server.api.responses` turns them, and FastAPI's
+own errors (validation, unknown paths, oversized bodies), into one answer,
+``{"type": "error", "detail": "..."}``, and declares it per route in the OpenAPI.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ __all__ = [
     "InvalidInputError",
     "NotAllowedError",
     "NotFoundError",
+    "RateLimited",
     "SessionError",
 ]
 
@@ -40,3 +44,11 @@ class ControlDenied(Exception):
     def __init__(self, message: str, status_code: int = 403) -> None:
         super().__init__(message)
         self.status_code = status_code
+
+
+class RateLimited(ControlDenied):
+    """Too many requests; ``retry_after_s`` is when the next one would be accepted."""
+
+    def __init__(self, message: str, retry_after_s: float) -> None:
+        super().__init__(message, status_code=429)
+        self.retry_after_s = retry_after_s

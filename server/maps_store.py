@@ -1,8 +1,10 @@
 """Maps the server can offer: the built-in worlds (read-only) and a writable folder.
 
 Names are file stems (``cluttered`` -> ``maps/cluttered.json``). Writes go to the user
-folder only, always as validated nfnav JSON (``save_map_json``); a user map may shadow a
-built-in one of the same name.
+folder only, always as validated nfnav JSON (``save_map_json``, which replaces the file
+atomically: a crash mid-save leaves the previous version); a user map may shadow a
+built-in one of the same name. Uploaded images are refused unread when their header
+declares more than ``max_pixels`` pixels.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import tempfile
 from pathlib import Path
 
 from core.maps import (
+    DEFAULT_MAX_PIXELS,
     SUPPORTED_SUFFIXES,
     Map,
     MapFormatError,
@@ -35,9 +38,12 @@ def check_name(name: str) -> str:
 
 
 class MapStore:
-    def __init__(self, builtin_dir: Path, user_dir: Path | None) -> None:
+    def __init__(
+        self, builtin_dir: Path, user_dir: Path | None, *, max_pixels: int = DEFAULT_MAX_PIXELS
+    ) -> None:
         self.builtin_dir = builtin_dir
         self.user_dir = user_dir
+        self.max_pixels = max_pixels
 
     def _user_path(self, name: str) -> Path | None:
         if self.user_dir is None:
@@ -89,8 +95,8 @@ class MapStore:
             raise NotFoundError(f"no map named {name!r}: GET /api/maps lists them")
         path.unlink()
 
-    @staticmethod
     def parse_upload(
+        self,
         data: bytes,
         suffix: str,
         name: str,
@@ -112,6 +118,12 @@ class MapStore:
             path = Path(tmp) / f"{check_name(name)}{suffix.lower()}"
             path.write_bytes(data)
             try:
-                return load_map(path, size_m=size_m, resolution_m=resolution_m, name=name)
+                return load_map(
+                    path,
+                    size_m=size_m,
+                    resolution_m=resolution_m,
+                    name=name,
+                    max_pixels=self.max_pixels,
+                )
             except MapFormatError as exc:
                 raise InvalidInputError(str(exc)) from exc

@@ -6,9 +6,9 @@ of the web client are generated from these models' JSON schema (``server.tsgen``
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema
 
 __all__ = [
     "AccessPointIn",
@@ -47,7 +47,18 @@ __all__ = [
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # Unknown fields are refused, and so are NaN and infinities (JSON has neither, but
+    # Python's reader accepts the words).
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+# A point (x, y) in metres. Its schema is "two numbers" rather than pydantic's tuple form
+# (``prefixItems``), which schema-driven tools read more widely; server.tsgen still writes
+# it as the TypeScript tuple [number, number].
+PointM = Annotated[
+    tuple[float, float],
+    WithJsonSchema({"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}),
+]
 
 
 class ErrorOut(_Model):
@@ -125,7 +136,7 @@ class PlannerOut(_Model):
 class ObstacleIn(_Model):
     type: Literal["obstacle"] = "obstacle"
     kind: Literal["polygon", "polyline", "circle"]
-    points: list[tuple[float, float]] = Field(
+    points: list[PointM] = Field(
         min_length=1, examples=[[[2.0, 2.0], [3.0, 2.0], [3.0, 3.0], [2.0, 3.0]]]
     )
     thickness_m: float = Field(default=0.1, gt=0.0)
@@ -137,7 +148,7 @@ class ObstacleOut(_Model):
     type: Literal["obstacle"] = "obstacle"
     id: str
     kind: str
-    points: list[tuple[float, float]]
+    points: list[PointM]
     map_version: int
 
 

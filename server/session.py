@@ -104,7 +104,7 @@ class RobotSession:
         self.lease = Lease()
         self.noise_spec = settings.noise
         self.params_version = 1
-        self.tuning = Tuning()
+        self.tuning = Tuning(settings.data_dir)
         self.controller = settings.controller
         self.planner = settings.planner
         self.speed_factor = settings.speed_factor
@@ -134,6 +134,8 @@ class RobotSession:
         #: Wall-clock seconds between consecutive paced cycles of a running simulation
         #: (the loop's jitter is their spread around the period; ``bench-server --soak``).
         self.cycle_intervals_s: deque[float] = deque(maxlen=_CYCLE_INTERVALS)
+        # With a data folder, the parameters saved by the last run apply from the start.
+        self.tuning.restore(self)
 
     # -- construction helpers -------------------------------------------------------------
     def _make_backend(self, hardware: P3ATRobot | None) -> Backend:

@@ -25,7 +25,7 @@ import secrets
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import cast, get_args
+from typing import TypedDict, cast, get_args
 
 from core.plan.navigator import PLANNER_MODES
 from core.sim.config import SensorSet
@@ -103,7 +103,18 @@ class Settings:
     viser_port: int = 8080
     maps_dir: Path | None = None
     web_dir: Path | None = None
+    # Where state that must survive a restart lives (the parameter versions of
+    # server.tuning); None keeps it in memory only. NFNAV_DATA_DIR.
+    data_dir: Path | None = None
     extra: Mapping[str, str] = field(default_factory=dict)
+    # Limits (docs/security.md): request bodies over max_upload_mb (MiB) get 413 before
+    # they are read; the lease endpoints allow lease_burst requests at once per client
+    # address, refilled at lease_rate_per_s (429 beyond); CORS stays closed unless
+    # cors_origins lists the origins allowed to call the API from a browser.
+    max_upload_mb: float = 20.0
+    lease_rate_per_s: float = 1.0
+    lease_burst: int = 10
+    cors_origins: tuple[str, ...] = ()
 
     @property
     def speed_label(self) -> str:
@@ -205,6 +216,7 @@ def load_settings(
     if not 0.5 <= ws_rate <= 200.0:
         raise SettingsError(f"ws_rate_hz {ws_rate}: choose between 0.5 and 200 Hz")
     return Settings(
+        **_limit_settings(flags, env),
         host=host,
         port=port,
         map_spec=str(_pick(flags, env, "map") or "cluttered"),
@@ -227,6 +239,7 @@ def load_settings(
         viser_port=viser_port,
         maps_dir=Path(str(maps_dir_raw)) if maps_dir_raw else None,
         web_dir=Path(str(web_dir_raw)) if web_dir_raw else None,
+        data_dir=Path(data_dir) if (data_dir := _text(_pick(flags, env, "data_dir"))) else None,
     )
 
 
@@ -245,3 +258,61 @@ def _sensors_setting(value: object) -> SensorSet:
         if text == choice:
             return cast(SensorSet, choice)
     raise SettingsError(f"sensors {text!r}: choose sonar, laser or sonar+laser")
+
+
+def _positive(value: object | None, name: str, default: float, example: str) -> float:
+    text = str(_given(value, default))
+    try:
+        number = float(text)
+    except ValueError:
+        raise SettingsError(f"{name} {text!r}: give a positive number, e.g. {example}") from None
+    if not (number > 0.0 and math.isfinite(number)):
+        raise SettingsError(f"{name} {text!r}: give a positive number, e.g. {example}")
+    return number
+
+
+def _origins(value: object | None) -> tuple[str, ...]:
+    """``cors_origins``: comma-separated ``scheme://host[:port]`` origins; empty = closed."""
+    if value is None or value == "":
+        return ()
+    parts = value if isinstance(value, list | tuple) else str(value).split(",")
+    out: list[str] = []
+    for part in (str(p).strip() for p in parts):
+        if not part:
+            continue
+        if part == "*":
+            raise SettingsError(
+                "cors_origins '*': list the origins allowed to call the API, e.g. "
+                "http://192.168.1.20:8000 (any origin would let every web page try the token)"
+            )
+        scheme, sep, rest = part.partition("://")
+        if scheme not in ("http", "https") or not sep or not rest or "/" in rest:
+            raise SettingsError(
+                f"cors_origins {part!r}: give origins as scheme://host[:port] without a path, "
+                "e.g. http://192.168.1.20:8000"
+            )
+        out.append(part)
+    return tuple(out)
+
+
+class _Limits(TypedDict):
+    max_upload_mb: float
+    lease_rate_per_s: float
+    lease_burst: int
+    cors_origins: tuple[str, ...]
+
+
+def _limit_settings(flags: Mapping[str, object], env: Mapping[str, str]) -> _Limits:
+    """The request limits and CORS origins (``NFNAV_MAX_UPLOAD_MB``, ``NFNAV_LEASE_RATE_PER_S``,
+    ``NFNAV_LEASE_BURST``, ``NFNAV_CORS_ORIGINS``)."""
+    burst = _positive(_pick(flags, env, "lease_burst"), "lease_burst", 10, "10")
+    if not burst.is_integer():
+        raise SettingsError(f"lease_burst {burst:g}: give a whole number of requests, e.g. 10")
+    return {
+        "max_upload_mb": _positive(_pick(flags, env, "max_upload_mb"), "max_upload_mb", 20.0, "20"),
+        "lease_rate_per_s": _positive(
+            _pick(flags, env, "lease_rate_per_s"), "lease_rate_per_s", 1.0, "1"
+        ),
+        "lease_burst": int(burst),
+        "cors_origins": _origins(_pick(flags, env, "cors_origins")),
+    }

@@ -53,6 +53,9 @@ def _ts(schema: dict[str, Any]) -> str:
         if "prefixItems" in schema:
             return "[" + ", ".join(_ts(s) for s in schema["prefixItems"]) + "]"
         inner = _ts(schema.get("items", {}))
+        size = schema.get("minItems")
+        if isinstance(size, int) and 1 <= size <= 4 and schema.get("maxItems") == size:
+            return "[" + ", ".join([inner] * size) + "]"  # a fixed-size array: a tuple
         return f"({inner})[]" if "|" in inner else f"{inner}[]"
     if kind == "object":
         if "properties" in schema:

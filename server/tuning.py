@@ -13,16 +13,30 @@ Filter noises are the localiser's process and measurement noises, addressed by t
 path in :func:`core.loc.params.localiser_params_to_dict` (``orientation.yaw.q_angle``,
 ``position.q_diag``, ...; rad², (m/s)², dB² as in the field names). An edit rebuilds the
 localiser at the robot's pose.
+
+Persistence: with a data folder (``Settings.data_dir``, ``NFNAV_DATA_DIR``) the parameters
+of the latest version survive a restart. :meth:`Tuning.record` writes them after every
+version bump, atomically (:func:`core.atomic.write_atomic`), to ``<data_dir>/params.json``;
+:meth:`Tuning.restore` applies them to a new session: the version number, the simulator's
+sonar noise, the localiser's filter noises, and per controller (``bbfh``, ``vfh``, ...) the
+navigator's scalar settings and, for BBFH, the membership terms. A controller's saved
+settings apply only when the session runs that controller; the other controllers' sections
+are kept in the file. A file that cannot be read stops the start-up with a
+:class:`ParamsFileError` saying how to fix it (it is never silently overwritten). Without a
+data folder everything stays in memory, as before.
 """
 
 from __future__ import annotations
 
 import copy
+import logging
 import math
 import tempfile
-from dataclasses import is_dataclass, replace
+import time
+from collections.abc import Mapping
+from dataclasses import fields, is_dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from core.fuzzy import FuzzyConfigError, network_from_dict, network_to_dict, save_network
 from core.fuzzy.network import TSNetwork
@@ -35,19 +49,40 @@ from core.loc.params import (
 )
 from core.loop import ONBOARD_LOCALISER_PARAMS
 from core.nav.bbfh import BBFHNavigator
-from server.errors import InvalidInputError, NotAllowedError
+from server.errors import InvalidInputError, NotAllowedError, SessionError
+from server.params_store import (
+    PARAMS_FILE,
+    ControllerParams,
+    NavScalar,
+    ParamsFileError,
+    ParamsSnapshot,
+    ParamsStore,
+    TermsMap,
+)
+
+if TYPE_CHECKING:
+    from server.session import RobotSession
 
 __all__ = [
     "NOISE_FIELDS",
+    "PARAMS_FILE",
+    "ControllerParams",
+    "ParamsFileError",
+    "ParamsSaveError",
+    "ParamsSnapshot",
+    "ParamsStore",
     "TermsMap",
     "Tuning",
     "apply_terms",
+    "check_nav_scalars",
     "live_networks",
+    "nav_scalars",
     "noise_values",
     "terms_of",
 ]
 
-TermsMap = dict[str, dict[str, dict[str, dict[str, Any]]]]
+_log = logging.getLogger(__name__)
+
 
 NOISE_FIELDS: tuple[str, ...] = tuple(
     [f"orientation.{axis}.{k}" for axis in ("roll", "pitch", "yaw") for k in ("q_angle", "q_bias")]
@@ -131,12 +166,69 @@ def _check_noise(key: str, value: object) -> None:
             raise InvalidInputError(f"noises.{key}: give finite numbers >= 0 (got {value!r})")
 
 
-class Tuning:
-    """The session's edited parameters and the temporary folder their files live in."""
+def nav_scalars(navigator: object) -> dict[str, NavScalar]:
+    """The navigator's scalar settings (numbers, flags, names) by field name."""
+    params = getattr(navigator, "params", None)
+    if params is None or not is_dataclass(params):
+        return {}
+    out: dict[str, NavScalar] = {}
+    for f in fields(params):
+        value = getattr(params, f.name)
+        if isinstance(value, bool | int | float | str) and f.name != "comment":
+            out[f.name] = value
+    return out
 
-    def __init__(self) -> None:
+
+def check_nav_scalars(
+    current: dict[str, NavScalar], new: Mapping[str, object], where: str = "nav"
+) -> dict[str, NavScalar]:
+    """``new`` checked against the types of ``current``; a bad value raises 422 naming it."""
+    unknown = sorted(set(new) - set(current))
+    if unknown:
+        raise InvalidInputError(
+            f"{where}: unknown keys {unknown}; expected some of {sorted(current)}"
+        )
+    out: dict[str, NavScalar] = {}
+    for key, value in new.items():
+        old = current[key]
+        if isinstance(old, bool | str):
+            if type(value) is not type(old):
+                raise InvalidInputError(f"{where}.{key}: give a {type(old).__name__}")
+            if key == "arbiter_decision" and value not in ("argmax", "round"):
+                raise InvalidInputError(f"{where}.arbiter_decision: give 'argmax' or 'round'")
+            assert isinstance(value, bool | str)  # the same type as old, checked above
+            out[key] = value
+            continue
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InvalidInputError(f"{where}.{key}: give a number")
+        if not math.isfinite(value) or value < 0:
+            raise InvalidInputError(f"{where}.{key}: give a finite number >= 0 (got {value})")
+        if isinstance(old, int) and not float(value).is_integer():
+            raise InvalidInputError(f"{where}.{key}: give a whole number")
+        out[key] = int(value) if isinstance(old, int) else float(value)
+    return out
+
+
+class ParamsSaveError(SessionError):
+    """An edit was applied but could not be saved to the data folder (HTTP 503)."""
+
+    status_code = 503
+
+
+class Tuning:
+    """The session's edited parameters and the temporary folder their files live in.
+
+    ``data_dir`` (optional) is where :meth:`record` saves each version and :meth:`restore`
+    finds the last one (see the module docstring).
+    """
+
+    def __init__(self, data_dir: Path | None = None) -> None:
         self._dir: tempfile.TemporaryDirectory[str] | None = None
         self.localiser_params: LocaliserParams = load_localiser_params(ONBOARD_LOCALISER_PARAMS)
+        self.store = ParamsStore(data_dir) if data_dir is not None else None
+        # Every controller's section last saved or restored: a save replaces the running
+        # controller's and carries the others (a switch of controller loses none).
+        self._controllers: dict[str, ControllerParams] = {}
 
     def folder(self) -> Path:
         if self._dir is None:
@@ -183,3 +275,87 @@ class Tuning:
             return localiser_params_from_dict(data)
         except ConfigurationError as exc:
             raise InvalidInputError(f"noises: {exc}") from None
+
+    # -- persistence ------------------------------------------------------------------------
+    def snapshot(self, session: RobotSession) -> ParamsSnapshot:
+        """The session's current parameters (and the version they are), remembered as the
+        last saved for the controllers' sections."""
+        nav = session.local_navigator
+        try:
+            membership: TermsMap | None = terms_of(live_networks(nav, session.controller))
+        except NotAllowedError:
+            membership = None
+        controllers = dict(self._controllers)
+        controllers[session.controller] = ControllerParams(nav_scalars(nav), membership)
+        self._controllers = controllers
+        return ParamsSnapshot(
+            version=session.params_version,
+            sim_noise=session.noise_spec,
+            localiser_noises=noise_values(self.localiser_params),
+            controllers=controllers,
+            saved_unix_s=time.time(),
+        )
+
+    def record(self, session: RobotSession) -> None:
+        """Save the session's parameters (call after every version bump); no-op without a
+        data folder. Raises :class:`ParamsSaveError` (503) when the disk refuses."""
+        if self.store is None:
+            return
+        try:
+            self.store.save(self.snapshot(session))
+        except OSError as exc:
+            _log.error("parameters version %d not saved: %s", session.params_version, exc)
+            raise ParamsSaveError(
+                f"parameters version {session.params_version} are applied but could not be saved "
+                f"to {self.store.path} ({exc}): they will be lost at a restart; free disk "
+                "space or fix the folder's permissions, then apply them again"
+            ) from exc
+
+    def restore(self, session: RobotSession) -> bool:
+        """Apply the saved parameters to a freshly built session; ``True`` when a saved
+        version was found. Raises :class:`ParamsFileError` for a file that does not fit."""
+        if self.store is None:
+            return False
+        saved = self.store.load()
+        if saved is None:
+            return False
+        source = str(self.store.path)
+        self._controllers = dict(saved.controllers)
+        try:
+            if saved.sim_noise != session.noise_spec:
+                session.set_noise(saved.sim_noise)
+            mine = saved.controllers.get(session.controller)
+            if mine is not None:
+                self._restore_controller(session, mine)
+            noises = noise_values(self.localiser_params)
+            if saved.localiser_noises != noises:
+                self.localiser_params = self.edited_localiser(dict(saved.localiser_noises))
+                session.reset_localiser()
+        except (InvalidInputError, NotAllowedError) as exc:
+            raise ParamsFileError(
+                f"{source}: {exc}; fix the file or delete it to start from the default parameters"
+            ) from None
+        session.params_version = saved.version
+        _log.info("parameters version %d restored from %s", saved.version, source)
+        return True
+
+    def _restore_controller(self, session: RobotSession, saved: ControllerParams) -> None:
+        nav = session.local_navigator
+        where = f"controllers.{session.controller}.nav"
+        current = nav_scalars(nav)
+        dropped = sorted(set(saved.nav) - set(current))
+        if dropped:  # settings of another nfnav version: not ours to apply
+            _log.warning("%s: saved settings %s are unknown here, not applied", where, dropped)
+        known = {k: v for k, v in saved.nav.items() if k in current}
+        scalars = check_nav_scalars(current, known, where)
+        params = getattr(nav, "params", None)
+        if scalars and params is not None and is_dataclass(params) and not isinstance(params, type):
+            nav.params = replace(params, **scalars)  # type: ignore[attr-defined]
+        if saved.membership is None:
+            return
+        networks = live_networks(nav, session.controller)
+        if terms_of(networks) == saved.membership:
+            return
+        edited = apply_terms(networks, saved.membership)
+        assert isinstance(nav, BBFHNavigator)  # live_networks refused anything else
+        session.install_navigator(self.build_navigator(nav, edited))

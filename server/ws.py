@@ -1,8 +1,9 @@
 """The websocket ``/ws``: a snapshot on connect, then deltas at the client's rate.
 
 Subprotocol :data:`PROTOCOL` (``nfnav.v1``): a client must offer it; others are refused.
-Query: ``rate_hz`` (default the server's ``ws_rate_hz``, 20 Hz), ``token`` (needed from
-non-loopback addresses).
+Query: ``rate_hz`` (default the server's ``ws_rate_hz``, 20 Hz). From non-loopback
+addresses the handshake needs the token: an ``Authorization: Bearer T`` header, the
+console page's cookie, or ``?token=T`` (:func:`server.api.security.presented_token`).
 
 Server -> client messages (JSON text unless said otherwise):
 
@@ -16,8 +17,13 @@ Server -> client messages (JSON text unless said otherwise):
 Newest-state streaming: each client's sender waits for a state newer than the one it last
 sent, and at most ``rate_hz`` times a second builds its message from the session's current
 state; nothing queues, so a slow client skips states instead of falling behind. Client ->
-server: ``{"type": "ping", "t"}`` is answered with ``{"type": "pong", "t"}``; anything else
-is ignored (control goes through REST, where the token and lease are checked).
+server: ``{"type": "ping", "t"}`` is answered with ``{"type": "pong", "t"}`` (``t`` echoed
+when it is a finite number, a string of at most :data:`MAX_PING_T_CHARS` characters or null;
+otherwise null); anything else, binary messages and messages longer than
+:data:`MAX_CLIENT_MESSAGE_CHARS` included, is ignored (control goes through REST, where the
+token and lease are checked): the first such message of a connection is answered with
+``{"type": "error", "detail"}`` and logged in one line. :func:`reply_to_client` is that
+parser.
 """
 
 from __future__ import annotations
@@ -25,11 +31,14 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import logging
+import math
 import time
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from core.maps import map_to_dict
+from server.api.security import presented_token, token_matches
 from server.grid_codec import GridFrame, encode_delta, encode_full
 from server.session import RobotSession
 from server.settings import Settings, is_loopback
@@ -37,8 +46,14 @@ from server.settings import Settings, is_loopback
 __all__ = ["PROTOCOL", "router"]
 
 PROTOCOL = "nfnav.v1"
+MAX_CLIENT_MESSAGE_CHARS = 4096
+"""Client messages longer than this are ignored unread (a ping is about 40 characters)."""
+MAX_PING_T_CHARS = 256
+"""A ping's ``t`` string is echoed up to this length (longer: null)."""
+_JS_SAFE_INT = 2**53  # integers beyond it lose precision in the browser
 
 router = APIRouter()
+_log = logging.getLogger(__name__)
 
 
 def _world(session: RobotSession) -> dict[str, object]:
@@ -96,13 +111,59 @@ async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float) -> None:
         last_sent = time.monotonic()
 
 
+def _echoed(t: object) -> float | int | str | None:
+    """A ping's ``t`` if it can be sent back as it came, else ``None``."""
+    if isinstance(t, bool) or t is None:
+        return None
+    if isinstance(t, int):
+        return t if abs(t) <= _JS_SAFE_INT else None
+    if isinstance(t, float):
+        return t if math.isfinite(t) else None
+    if isinstance(t, str):
+        return t if len(t) <= MAX_PING_T_CHARS else None
+    return None
+
+
+def reply_to_client(message: str | bytes) -> str | None:
+    """The answer to one client message (a pong's JSON text), ``None`` to ignore it.
+
+    Never raises, whatever the message: not JSON, deeply nested, huge numbers, NaN, binary.
+    """
+    if not isinstance(message, str) or len(message) > MAX_CLIENT_MESSAGE_CHARS:
+        return None
+    try:
+        msg = json.loads(message)
+    except (ValueError, RecursionError):  # not JSON, a number past the digit limit, nesting
+        return None
+    if not isinstance(msg, dict) or msg.get("type") != "ping":
+        return None
+    return json.dumps({"type": "pong", "t": _echoed(msg.get("t"))}, allow_nan=False)
+
+
+IGNORED_DETAIL = (
+    'message ignored: this websocket only answers {"type": "ping"} (control goes through '
+    "the REST API, /docs); further messages it cannot use are ignored silently"
+)
+
+
 async def _receiver(ws: WebSocket) -> None:
+    """Answer pings. The first message it cannot use gets one error answer and one log line
+    (a viewer sending garbage is told, and cannot flood the log); the stream goes on."""
+    told = False
     while True:
-        text = await ws.receive_text()
-        with contextlib.suppress(ValueError, TypeError):
-            msg = json.loads(text)
-            if isinstance(msg, dict) and msg.get("type") == "ping":
-                await ws.send_text(json.dumps({"type": "pong", "t": msg.get("t")}))
+        event = await ws.receive()
+        if event["type"] == "websocket.disconnect":
+            return
+        text = event.get("text")
+        reply = reply_to_client(text if text is not None else event.get("bytes") or b"")
+        if reply is not None:
+            await ws.send_text(reply)
+        elif not told:
+            told = True
+            who = ws.client.host if ws.client else "?"
+            what = "binary" if text is None else f"{len(text)} characters"
+            _log.info("viewer %s sent a message /ws cannot use (%s): ignored", who, what)
+            await ws.send_text(json.dumps({"type": "error", "detail": IGNORED_DETAIL}))
 
 
 @router.websocket("/ws")
@@ -113,8 +174,12 @@ async def websocket_endpoint(ws: WebSocket) -> None:
         await ws.close(code=1002, reason=f"offer the subprotocol {PROTOCOL}")
         return
     host = ws.client.host if ws.client else None
-    if not is_loopback(host) and ws.query_params.get("token") != settings.token:
-        await ws.close(code=1008, reason="viewing from another machine needs ?token=T")
+    token = presented_token(ws.headers, ws.cookies, ws.query_params.get("token"))
+    if not is_loopback(host) and not token_matches(token, settings.token):
+        await ws.close(
+            code=1008,
+            reason="viewing from another machine needs the token (Authorization: Bearer T)",
+        )
         return
     try:
         rate = float(ws.query_params.get("rate_hz", settings.ws_rate_hz))

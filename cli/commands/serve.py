@@ -2,7 +2,8 @@
 
     nfnav serve [--host 127.0.0.1] [--port 8000] [--map FILE|NAME] [--token T]
                 [--speed 1|k|max] [--maps-dir DIR] [--seed N] [--noise SPEC]
-                [--viser-port P | --no-3d]
+                [--viser-port P | --no-3d] [--data-dir DIR] [--max-upload-mb 20]
+                [--lease-burst 10] [--lease-rate-per-s 1] [--cors-origins URL,...]
     nfnav serve --backend p3at --port URL [--hub URL] [--hard-iron X,Y,Z]
                 [--http-port 8000] [--map FILE|NAME] ...
 
@@ -17,7 +18,8 @@ Every flag has an ``NFNAV_*`` environment twin (``NFNAV_PORT``, ``NFNAV_TOKEN``,
 flag wins. Without a token one is generated and printed; a non-loopback ``--host`` needs
 an explicit token. The 3D view (viser) runs on loopback at ``--viser-port`` (8080 or the
 next free port; 0: any free port) unless ``--no-3d`` (or ``NFNAV_VISER=off``); browsers
-reach it through the console at ``/view3d/``.
+reach it through the console at ``/view3d/``. The limits (upload size, lease rate, CORS)
+and what they protect are in docs/security.md.
 """
 
 from __future__ import annotations
@@ -76,6 +78,34 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--viser-port", dest="viser_port", type=int, help="3D view port (default 8080 or free)"
     )
     p.add_argument("--no-3d", dest="no_3d", action="store_true", help="no 3D view")
+    p.add_argument(
+        "--data-dir",
+        dest="data_dir",
+        help="folder for state that survives a restart (parameter versions); default: memory",
+    )
+    p.add_argument(
+        "--max-upload-mb",
+        dest="max_upload_mb",
+        type=float,
+        help="request bodies over this many MiB get 413 before they are read (default 20)",
+    )
+    p.add_argument(
+        "--lease-burst",
+        dest="lease_burst",
+        type=int,
+        help="lease requests allowed at once per client address (default 10)",
+    )
+    p.add_argument(
+        "--lease-rate-per-s",
+        dest="lease_rate_per_s",
+        type=float,
+        help="lease requests per second refilled per client address (default 1)",
+    )
+    p.add_argument(
+        "--cors-origins",
+        dest="cors_origins",
+        help="comma-separated origins allowed to call the API from a browser (default none)",
+    )
     p.set_defaults(func=_serve)
 
 
@@ -103,6 +133,11 @@ def _serve(args: argparse.Namespace) -> int:
             "noise",
             "localiser",
             "viser_port",
+            "data_dir",
+            "max_upload_mb",
+            "lease_burst",
+            "lease_rate_per_s",
+            "cors_origins",
         )
     }
     flags["viser"] = "off" if args.no_3d else None

@@ -2,17 +2,26 @@
 
 ``SessionDep`` is the one robot session; ``StoreDep`` the map store; ``Viewer`` allows a
 request that may watch (loopback clients always, others with the token); ``Controller``
-allows a request that may act (the token, and the lease if another client holds it); the
-client's identity comes from the ``X-Nfnav-Client`` header.
+allows a request that may act (the token, and the lease if another client holds it);
+``LeaseRate`` spends one request of the client address's lease budget (429 beyond it);
+the client's identity comes from the ``X-Nfnav-Client`` header.
+
+The token comes as ``Authorization: Bearer T`` (declared in the OpenAPI as the HTTP bearer
+scheme), as the browser console's cookie, or as ``?token=T``
+(:func:`server.api.security.presented_token`); it is compared in constant time
+(:func:`token_matches`).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Annotated
 
 from fastapi import Depends, Header, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from server.errors import ControlDenied
+from server.api.security import RateLimiter, presented_token, token_matches
+from server.errors import ControlDenied, RateLimited
 from server.maps_store import MapStore
 from server.session import RobotSession
 from server.settings import Settings, is_loopback
@@ -20,11 +29,13 @@ from server.settings import Settings, is_loopback
 __all__ = [
     "ClientId",
     "Controller",
+    "LeaseRate",
     "SessionDep",
     "SettingsDep",
     "StoreDep",
+    "Token",
     "Viewer",
-    "token_of",
+    "token_matches",
 ]
 
 
@@ -47,11 +58,25 @@ SessionDep = Annotated[RobotSession, Depends(get_session)]
 StoreDep = Annotated[MapStore, Depends(get_store)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 
+_bearer = HTTPBearer(
+    auto_error=False,
+    description=(
+        "The token printed by 'nfnav serve' (or given with --token / NFNAV_TOKEN). Acting "
+        "always needs it; watching needs it only from another machine."
+    ),
+)
 
-def token_of(authorization: str | None, query_token: str | None) -> str | None:
-    if authorization and authorization.lower().startswith("bearer "):
-        return authorization[7:].strip()
-    return query_token
+
+async def request_token(
+    request: Request,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> str | None:
+    if credentials is not None:
+        return credentials.credentials.strip()
+    return presented_token(request.headers, request.cookies, request.query_params.get("token"))
+
+
+Token = Annotated[str | None, Depends(request_token)]
 
 
 async def client_id(x_nfnav_client: Annotated[str | None, Header()] = None) -> str:
@@ -61,15 +86,11 @@ async def client_id(x_nfnav_client: Annotated[str | None, Header()] = None) -> s
 ClientId = Annotated[str, Depends(client_id)]
 
 
-async def require_viewer(
-    request: Request,
-    settings: SettingsDep,
-    authorization: Annotated[str | None, Header()] = None,
-) -> None:
+async def require_viewer(request: Request, settings: SettingsDep, token: Token) -> None:
     host = request.client.host if request.client else None
     if is_loopback(host):
         return
-    if token_of(authorization, request.query_params.get("token")) != settings.token:
+    if not token_matches(token, settings.token):
         raise ControlDenied(
             "viewing from another machine needs the token: send 'Authorization: Bearer T'",
             status_code=401,
@@ -77,13 +98,9 @@ async def require_viewer(
 
 
 async def require_control(
-    request: Request,
-    settings: SettingsDep,
-    session: SessionDep,
-    client: ClientId,
-    authorization: Annotated[str | None, Header()] = None,
+    settings: SettingsDep, session: SessionDep, client: ClientId, token: Token
 ) -> str:
-    if token_of(authorization, request.query_params.get("token")) != settings.token:
+    if not token_matches(token, settings.token):
         raise ControlDenied(
             "this action needs the token printed by 'nfnav serve': send 'Authorization: Bearer T'",
             status_code=401,
@@ -97,5 +114,19 @@ async def require_control(
     return client
 
 
+async def limit_lease_requests(request: Request, settings: SettingsDep) -> None:
+    limiter: RateLimiter = request.app.state.lease_limiter
+    host = request.client.host if request.client else "unknown"
+    wait_s = limiter.take(host)
+    if wait_s > 0.0:
+        raise RateLimited(
+            f"too many lease requests from {host}: wait {math.ceil(wait_s)} s and try again "
+            f"(the limit is {settings.lease_burst} at once, then {settings.lease_rate_per_s:g} "
+            "a second; NFNAV_LEASE_BURST and NFNAV_LEASE_RATE_PER_S set it)",
+            retry_after_s=wait_s,
+        )
+
+
 Viewer = Depends(require_viewer)
 Controller = Annotated[str, Depends(require_control)]
+LeaseRate = Depends(limit_lease_requests)

@@ -217,3 +217,46 @@ def test_a_link_that_flaps_every_second_for_a_minute_stops_the_robot_each_time(
     assert flaps // 2 <= len(lost) <= flaps
     assert not [r for r in records if r.levelno >= logging.ERROR or r.exc_info]
     assert not [r for r in records if r.getMessage().startswith("robot stopped:")]
+
+
+def test_a_viewer_sending_garbage_is_told_once_and_the_others_keep_watching(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    import json
+
+    from server.ws import IGNORED_DETAIL, PROTOCOL
+
+    def next_json(ws: object) -> dict[str, object]:  # skips the binary grid frames
+        while True:
+            message = ws.receive()  # type: ignore[attr-defined]
+            if message.get("text") is not None:
+                return json.loads(message["text"])  # type: ignore[no-any-return]
+
+    caplog.set_level(logging.INFO)
+    with (
+        make_client(tmp_path, speed="1") as client,
+        client.websocket_connect("/ws", subprotocols=[PROTOCOL]) as rude,
+        client.websocket_connect("/ws", subprotocols=[PROTOCOL]) as polite,
+    ):
+        assert next_json(rude)["type"] == "snapshot"
+        assert next_json(polite)["type"] == "snapshot"
+        assert client.post("/api/run/start", headers=AUTH).status_code == 200
+        rude.send_bytes(b"\x00\xff" * 100)
+        rude.send_text("{not json")
+        rude.send_text("[" * 50_000)
+        rude.send_text('{"type": "teleop", "speed_mps": 5}')
+        rude.send_text('{"type": "ping", "t": 7}')
+        seen: list[str] = []
+        while "pong" not in seen:  # the answers come in order, between the deltas
+            msg = next_json(rude)
+            seen.append(str(msg["type"]))
+            if msg["type"] == "error":
+                assert msg["detail"] == IGNORED_DETAIL
+        assert seen.count("error") == 1
+        deltas = [next_json(polite)["type"] for _ in range(5)]
+        assert set(deltas) <= {"delta", "world"} and "delta" in deltas
+        st = client.get("/api/state").json()
+        assert st["run_state"] == "running" and st["mode"] == "auto"
+    lines = [r for r in _records(caplog) if "cannot use" in r.getMessage()]
+    assert len(lines) == 1 and lines[0].levelno == logging.INFO
+    assert not [r for r in _records(caplog) if r.levelno >= logging.ERROR or r.exc_info]

@@ -35,6 +35,7 @@ PUBLIC = {
         "InvalidInputError",
         "NotAllowedError",
         "NotFoundError",
+        "RateLimited",
         "SessionError",
     ],
     "server.tsgen": ["generate", "main"],

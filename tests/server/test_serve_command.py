@@ -47,3 +47,14 @@ def test_serve_port_is_the_robot_when_it_is_a_url(capsys: pytest.CaptureFixture[
     assert "127.0.0.1:9" in err and "nfnav emulate p3at" in err
     assert main(["serve", "--backend", "p3at", "--http-port", "0"]) == 2
     assert "needs the robot's port" in capsys.readouterr().err
+
+
+def test_serve_limit_flags_reach_the_settings_and_bad_ones_are_refused(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["serve", "--port", "0", "--no-3d", "--max-upload-mb", "-1"]) == 2
+    assert "max_upload_mb" in capsys.readouterr().err
+    assert main(["serve", "--port", "0", "--no-3d", "--cors-origins", "*"]) == 2
+    assert "list the origins" in capsys.readouterr().err
+    assert main(["serve", "--port", "0", "--no-3d", "--lease-burst", "0"]) == 2
+    assert "lease_burst" in capsys.readouterr().err

@@ -152,7 +152,7 @@ def test_the_3d_view_is_served_through_the_console_with_the_token(tmp_path: Path
             ws.receive_bytes()
         assert info.value.code == 1008
         page = remote.get(f"/view3d/?token={TOKEN}")
-        assert page.status_code == 200 and remote.cookies.get("nfnav_view3d") == TOKEN
+        assert page.status_code == 200 and remote.cookies.get("nfnav_token") == TOKEN
         with remote.websocket_connect("/view3d", subprotocols=[protocol]) as ws:  # the cookie
             assert len(ws.receive_bytes()) > 0
 

@@ -57,6 +57,10 @@ async function main() {
     const watch = (page, who) => watchErrors(page, who, errors);
     const op = await context.newPage();
     watch(op, "operator");
+    const tokenUrls = []; // every request the page makes after the sign-in redirect
+    op.on("request", (r) => {
+      if (r.url().includes(TOKEN) && !r.isNavigationRequest()) tokenUrls.push(r.url());
+    });
     const canvas = op.locator("#map-canvas");
     const toScreen = async (x, y) => {
       const world = (await api("GET", "/api/world")).map;
@@ -81,6 +85,11 @@ async function main() {
       await op.goto(`${base}/?token=${TOKEN}`);
       await op.locator("#status-conn", { hasText: "connected" }).waitFor();
       check((await op.locator("#run-state").textContent()).includes("idle"), "run state is not idle");
+      // The token became an HttpOnly cookie: gone from the address bar, unreadable by scripts.
+      check(!op.url().includes(TOKEN), `the token is still in the address bar: ${op.url()}`);
+      check(!(await op.evaluate(() => document.cookie)).includes(TOKEN), "a script can read the token");
+      const stored = await op.evaluate(() => JSON.stringify(window.localStorage));
+      check(!stored.includes(TOKEN), "the token is in localStorage");
     });
 
     await step("the 3D panel embeds the reachable viser scene", async () => {
@@ -232,6 +241,7 @@ async function main() {
     await op.screenshot({ path: SCREENSHOT });
     console.log(`screenshot: ${SCREENSHOT}`);
     check(errors.length === 0, `console errors:\n${errors.join("\n")}`);
+    check(tokenUrls.length === 0, `requests with the token in their URL:\n${tokenUrls.join("\n")}`);
     console.log("e2e: all steps passed");
   } catch (err) {
     if (failures.count === 0) console.log(`FAIL ${err.message}`);

@@ -56,4 +56,4 @@ window.addEventListener("keydown", (ev) => {
     api.send("POST", "/api/run/stop"); // space bar: stop, from anywhere on the page
   }
 });
-connect(store, api.token);
+connect(store);

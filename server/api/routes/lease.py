@@ -1,15 +1,23 @@
-"""The control lease: acquire, release, take over (with a notice to the holder)."""
+"""The control lease: acquire, release, take over (with a notice to the holder).
+
+Acquiring, taking over and releasing are rate limited per client address (``LeaseRate``,
+before the token is checked, so guessing tokens here is slow too): 429 with Retry-After.
+"""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Header, Request
+from fastapi import APIRouter
 
-from server.api.deps import ClientId, SessionDep, SettingsDep, Viewer, token_of
+from server.api.deps import ClientId, LeaseRate, SessionDep, SettingsDep, Token, Viewer
+from server.api.responses import errors
+from server.api.security import token_matches
 from server.errors import ControlDenied
 from server.schemas import LeaseIn, LeaseOut
 from server.session import RobotSession
 
-router = APIRouter(prefix="/api/lease", tags=["lease"], dependencies=[Viewer])
+router = APIRouter(prefix="/api/lease", tags=["lease"], responses=errors(401))
+
+_LIMITED = [LeaseRate, Viewer]
 
 
 def lease_out(session: RobotSession, client: str) -> LeaseOut:
@@ -23,28 +31,25 @@ def lease_out(session: RobotSession, client: str) -> LeaseOut:
     )
 
 
-def _check_token(request: Request, settings: SettingsDep, authorization: str | None) -> None:
-    if token_of(authorization, request.query_params.get("token")) != settings.token:
+def _check_token(settings: SettingsDep, token: str | None) -> None:
+    if not token_matches(token, settings.token):
         raise ControlDenied(
-            "taking control needs the token printed by 'nfnav serve'", status_code=401
+            "taking control needs the token printed by 'nfnav serve': send "
+            "'Authorization: Bearer T'",
+            status_code=401,
         )
 
 
-@router.get("")
+@router.get("", dependencies=[Viewer], responses=errors(422))
 async def get_lease(session: SessionDep, client: ClientId) -> LeaseOut:
     return lease_out(session, client)
 
 
-@router.post("")
+@router.post("", dependencies=_LIMITED, responses=errors(400, 409, 413, 422, 429))
 async def acquire(
-    body: LeaseIn,
-    request: Request,
-    session: SessionDep,
-    settings: SettingsDep,
-    client: ClientId,
-    authorization: str | None = Header(default=None),
+    body: LeaseIn, session: SessionDep, settings: SettingsDep, client: ClientId, token: Token
 ) -> LeaseOut:
-    _check_token(request, settings, authorization)
+    _check_token(settings, token)
     if not session.lease.acquire(client, body.name):
         raise ControlDenied(
             f"control is held by {session.lease.holder_name}: take over with "
@@ -55,22 +60,17 @@ async def acquire(
     return lease_out(session, client)
 
 
-@router.post("/takeover")
+@router.post("/takeover", dependencies=_LIMITED, responses=errors(400, 413, 422, 429))
 async def take_over(
-    body: LeaseIn,
-    request: Request,
-    session: SessionDep,
-    settings: SettingsDep,
-    client: ClientId,
-    authorization: str | None = Header(default=None),
+    body: LeaseIn, session: SessionDep, settings: SettingsDep, client: ClientId, token: Token
 ) -> LeaseOut:
-    _check_token(request, settings, authorization)
+    _check_token(settings, token)
     session.lease.take_over(client, body.name)
     session.touch()
     return lease_out(session, client)
 
 
-@router.delete("")
+@router.delete("", dependencies=_LIMITED, responses=errors(409, 422, 429))
 async def release(session: SessionDep, client: ClientId) -> LeaseOut:
     if not session.lease.release(client):
         raise ControlDenied("you do not hold the lease, so there is nothing to release", 409)

@@ -9,10 +9,29 @@ from fastapi.responses import Response
 
 from core.maps import Map, MapFormatError, dumps_map, map_from_dict, map_to_dict
 from server.api.deps import Controller, SessionDep, StoreDep, Viewer
+from server.api.map_rules import checked_map
+from server.api.responses import errors
 from server.errors import InvalidInputError
 from server.schemas import MapList, MapSummary, Ok
 
-router = APIRouter(prefix="/api/maps", tags=["maps"], dependencies=[Viewer])
+# OpenAPI links, for clients and stateful fuzzing: a map just stored can be loaded, and a
+# loaded map run.
+_THEN_LOAD = {
+    "links": {
+        "LoadMap": {
+            "operationId": "load_map",
+            "parameters": {"name": "$request.path.name"},
+            "description": "Make the stored map the live one.",
+        }
+    }
+}
+_THEN_START = {
+    "links": {
+        "StartRun": {"operationId": "start_run", "description": "Run on the map just loaded."}
+    }
+}
+
+router = APIRouter(prefix="/api/maps", tags=["maps"], dependencies=[Viewer], responses=errors(401))
 
 
 def _parse(document: dict[str, object], name: str) -> Map:
@@ -20,7 +39,7 @@ def _parse(document: dict[str, object], name: str) -> Map:
         m = map_from_dict(document, source=f"request body for map {name!r}")
     except MapFormatError as exc:
         raise InvalidInputError(str(exc)) from exc
-    return m
+    return checked_map(m)
 
 
 @router.get("")
@@ -36,13 +55,13 @@ async def list_maps(store: StoreDep, session: SessionDep) -> MapList:
     return MapList(maps=out, current=session.map.name)
 
 
-@router.get("/{name}")
+@router.get("/{name}", responses=errors(404, 422))
 async def get_map(name: str, store: StoreDep) -> dict[str, object]:
     m, _b = store.get(name)
     return map_to_dict(m)
 
 
-@router.post("/{name}", status_code=201)
+@router.post("/{name}", status_code=201, responses={201: _THEN_LOAD, **errors(400, 409, 413, 422)})
 async def create_map(
     name: str, document: Annotated[dict[str, object], Body()], store: StoreDep, _c: Controller
 ) -> Ok:
@@ -50,7 +69,7 @@ async def create_map(
     return Ok(message=f"map {name!r} created")
 
 
-@router.put("/{name}")
+@router.put("/{name}", responses=errors(400, 409, 413, 422))
 async def replace_map(
     name: str, document: Annotated[dict[str, object], Body()], store: StoreDep, _c: Controller
 ) -> Ok:
@@ -58,13 +77,15 @@ async def replace_map(
     return Ok(message=f"map {name!r} saved")
 
 
-@router.delete("/{name}")
+@router.delete("/{name}", responses=errors(404, 409, 422))
 async def delete_map(name: str, store: StoreDep, _c: Controller) -> Ok:
     store.delete(name)
     return Ok(message=f"map {name!r} deleted")
 
 
-@router.post("/{name}/import", status_code=201)
+@router.post(
+    "/{name}/import", status_code=201, responses={201: _THEN_LOAD, **errors(409, 413, 422)}
+)
 async def import_map(
     name: str,
     data: Annotated[bytes, Body(media_type="application/octet-stream")],
@@ -82,12 +103,12 @@ async def import_map(
         except ValueError:
             raise InvalidInputError(f"size_m {size_m!r}: give WxH in metres, e.g. 16x16") from None
         size = (w, h)
-    m = store.parse_upload(data, format, name, size, resolution_m)
+    m = checked_map(store.parse_upload(data, format, name, size, resolution_m))
     store.put(name, m, create=False)
     return Ok(message=f"map {name!r} imported with {len(m.obstacles)} obstacles")
 
 
-@router.get("/{name}/export")
+@router.get("/{name}/export", responses=errors(404, 422))
 async def export_map(name: str, store: StoreDep) -> Response:
     m, _b = store.get(name)
     return Response(
@@ -97,7 +118,9 @@ async def export_map(name: str, store: StoreDep) -> Response:
     )
 
 
-@router.post("/{name}/load")
+@router.post(
+    "/{name}/load", operation_id="load_map", responses={200: _THEN_START, **errors(404, 409, 422)}
+)
 async def load_into_session(name: str, store: StoreDep, session: SessionDep, _c: Controller) -> Ok:
     """Make ``name`` the live map (a fresh run at its first start)."""
     m, _b = store.get(name)
@@ -105,7 +128,7 @@ async def load_into_session(name: str, store: StoreDep, session: SessionDep, _c:
     return Ok(message=f"map {name!r} is live")
 
 
-@router.post("/current/save")
+@router.post("/current/save", responses=errors(409, 422))
 async def save_current(
     store: StoreDep, session: SessionDep, _c: Controller, name: str | None = None
 ) -> Ok:

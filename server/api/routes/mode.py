@@ -8,6 +8,7 @@ from fastapi import APIRouter
 from core.nav.registry import controller_names
 from core.plan.navigator import PLANNER_MODES, behaviour_lock
 from server.api.deps import Controller, SessionDep, Viewer
+from server.api.responses import errors
 from server.schemas import (
     ControllerIn,
     ControllerOut,
@@ -20,7 +21,7 @@ from server.schemas import (
 )
 from server.session import BEHAVIOUR_LOCKS, RobotSession
 
-router = APIRouter(prefix="/api", tags=["mode"], dependencies=[Viewer])
+router = APIRouter(prefix="/api", tags=["mode"], dependencies=[Viewer], responses=errors(401))
 
 
 def mode_out(session: RobotSession) -> ModeOut:
@@ -34,13 +35,13 @@ async def get_mode(session: SessionDep) -> ModeOut:
     return mode_out(session)
 
 
-@router.put("/mode")
+@router.put("/mode", responses=errors(400, 409, 413, 422))
 async def put_mode(body: ModeIn, session: SessionDep, _c: Controller) -> ModeOut:
     session.set_mode(body.mode)
     return mode_out(session)
 
 
-@router.post("/teleop")
+@router.post("/teleop", responses=errors(400, 409, 413, 422))
 async def teleop(body: TeleopIn, session: SessionDep, _c: Controller) -> TeleopOut:
     """One teleop command; send one at least every deadman period or the robot stops."""
     cmd = session.teleop(body.speed_mps, body.turn_rate_radps)
@@ -56,7 +57,7 @@ async def get_controller(session: SessionDep) -> ControllerOut:
     return ControllerOut(name=session.controller, available=controller_names())
 
 
-@router.put("/controller")
+@router.put("/controller", responses=errors(400, 409, 413, 422))
 async def put_controller(body: ControllerIn, session: SessionDep, _c: Controller) -> ControllerOut:
     session.set_controller(body.name)
     return ControllerOut(name=session.controller, available=controller_names())
@@ -67,7 +68,7 @@ async def get_planner(session: SessionDep) -> PlannerOut:
     return PlannerOut(planner=session.planner, available=list(PLANNER_MODES))
 
 
-@router.put("/planner")
+@router.put("/planner", responses=errors(400, 409, 413, 422))
 async def put_planner(body: PlannerIn, session: SessionDep, _c: Controller) -> PlannerOut:
     """Switch the planning layer live: none (BBFH alone), grid (plan on what the sonars
     saw) or map (the loaded map plus what they see)."""

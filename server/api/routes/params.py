@@ -8,11 +8,14 @@ from dataclasses import fields, is_dataclass, replace
 from fastapi import APIRouter
 
 from server.api.deps import Controller, SessionDep, Viewer
+from server.api.responses import errors
 from server.errors import InvalidInputError, NotAllowedError
 from server.schemas import ParamsIn, ParamsOut
 from server.session import RobotSession
 
-router = APIRouter(prefix="/api/params", tags=["params"], dependencies=[Viewer])
+router = APIRouter(
+    prefix="/api/params", tags=["params"], dependencies=[Viewer], responses=errors(401)
+)
 
 _Scalar = float | int | str | bool
 
@@ -64,7 +67,7 @@ async def get_params(session: SessionDep) -> ParamsOut:
     return params_out(session)
 
 
-@router.put("")
+@router.put("", responses=errors(400, 409, 413, 422))
 async def put_params(body: ParamsIn, session: SessionDep, _c: Controller) -> ParamsOut:
     """Change parameters; ``version`` must be the one you read (stale writes are refused)."""
     if body.version != session.params_version:
@@ -82,5 +85,6 @@ async def put_params(body: ParamsIn, session: SessionDep, _c: Controller) -> Par
         # from the next cycle.
         session.local_navigator.params = replace(params, **nav)  # type: ignore[attr-defined]
     session.params_version += 1
+    session.tuning.record(session)  # with a data folder: survives a restart
     session.touch()
     return params_out(session)

@@ -5,12 +5,13 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from server.api.deps import Controller, SessionDep, Viewer
+from server.api.responses import errors
 from server.errors import InvalidInputError
 from server.schemas import RunOut, SpeedIn
 from server.session import RobotSession
 from server.settings import SettingsError, parse_speed
 
-router = APIRouter(prefix="/api/run", tags=["run"], dependencies=[Viewer])
+router = APIRouter(prefix="/api/run", tags=["run"], dependencies=[Viewer], responses=errors(401))
 
 
 def run_out(session: RobotSession) -> RunOut:
@@ -28,33 +29,33 @@ async def get_run(session: SessionDep) -> RunOut:
     return run_out(session)
 
 
-@router.post("/start")
+@router.post("/start", operation_id="start_run", responses=errors(409, 422))
 async def start(session: SessionDep, _c: Controller) -> RunOut:
     """Run the loop; in mode stop this also switches to auto (the navigator drives)."""
     session.start_run()
     return run_out(session)
 
 
-@router.post("/pause")
+@router.post("/pause", responses=errors(409, 422))
 async def pause(session: SessionDep, _c: Controller) -> RunOut:
     session.pause()
     return run_out(session)
 
 
-@router.post("/step")
+@router.post("/step", responses=errors(409, 422))
 async def step(session: SessionDep, _c: Controller) -> RunOut:
     """One control cycle while paused or idle."""
     session.step_once()
     return run_out(session)
 
 
-@router.post("/reset")
+@router.post("/reset", responses=errors(409, 422))
 async def reset(session: SessionDep, _c: Controller) -> RunOut:
     session.reset()
     return run_out(session)
 
 
-@router.put("/speed")
+@router.put("/speed", responses=errors(400, 409, 413, 422))
 async def set_speed(body: SpeedIn, session: SessionDep, _c: Controller) -> RunOut:
     try:
         session.set_speed(parse_speed(body.speed))

@@ -9,13 +9,14 @@ from fastapi.responses import Response
 import server
 from core.nav.registry import controller_names
 from server.api.deps import SessionDep, SettingsDep, Viewer
+from server.api.responses import errors
 from server.errors import NotFoundError
 from server.schemas import SessionOut, TrajectoryOut
 from server.view3d_proxy import PREFIX as VIEW3D_PREFIX
 from server.wire import StateOut
 from server.ws import PROTOCOL
 
-router = APIRouter(prefix="/api", tags=["state"], dependencies=[Viewer])
+router = APIRouter(prefix="/api", tags=["state"], dependencies=[Viewer], responses=errors(401))
 
 
 @router.get("/state")
@@ -27,7 +28,7 @@ async def get_state(session: SessionDep) -> StateOut:
 @router.get(
     "/grid",
     response_class=Response,
-    responses={200: {"content": {"application/octet-stream": {}}}},
+    responses={200: {"content": {"application/octet-stream": {}}}, **errors(404)},
 )
 async def get_grid(session: SessionDep) -> Response:
     """The navigator's certainty grid, row-major uint8 (row along world y)."""

@@ -12,6 +12,7 @@ from fastapi import APIRouter
 
 from core.nav.bbfh import BBFHNavigator
 from server.api.deps import Controller, SessionDep, Viewer
+from server.api.responses import errors
 from server.errors import NotAllowedError
 from server.schemas import (
     LocaliserNoiseIn,
@@ -23,7 +24,9 @@ from server.schemas import (
 from server.session import RobotSession
 from server.tuning import apply_terms, live_networks, noise_values, terms_of
 
-router = APIRouter(prefix="/api/params", tags=["params"], dependencies=[Viewer])
+router = APIRouter(
+    prefix="/api/params", tags=["params"], dependencies=[Viewer], responses=errors(401)
+)
 
 
 def _check_version(session: RobotSession, version: int) -> None:
@@ -54,7 +57,7 @@ async def get_membership(session: SessionDep) -> MembershipOut:
     return _membership_out(session)
 
 
-@router.put("/membership")
+@router.put("/membership", responses=errors(400, 409, 413, 422))
 async def put_membership(body: MembershipIn, session: SessionDep, _c: Controller) -> MembershipOut:
     """Edit terms (only those given); the navigator is rebuilt on the edited networks."""
     _check_version(session, body.version)
@@ -72,6 +75,7 @@ async def put_membership(body: MembershipIn, session: SessionDep, _c: Controller
         assert isinstance(current, BBFHNavigator)  # live_networks refused anything else
         session.install_navigator(session.tuning.build_navigator(current, edited))
     session.params_version += 1
+    session.tuning.record(session)  # with a data folder: survives a restart
     session.touch()
     return _membership_out(session)
 
@@ -89,7 +93,7 @@ async def get_localiser_noise(session: SessionDep) -> LocaliserNoiseOut:
     return _noise_out(session)
 
 
-@router.put("/localiser")
+@router.put("/localiser", responses=errors(400, 409, 413, 422))
 async def put_localiser_noise(
     body: LocaliserNoiseIn, session: SessionDep, _c: Controller
 ) -> LocaliserNoiseOut:
@@ -99,5 +103,6 @@ async def put_localiser_noise(
     session.tuning.localiser_params = params
     session.reset_localiser()
     session.params_version += 1
+    session.tuning.record(session)  # with a data folder: survives a restart
     session.touch()
     return _noise_out(session)

@@ -10,20 +10,21 @@ from dataclasses import replace
 
 from fastapi import APIRouter
 
-from core.maps import AccessPoint, Goal, Map, Obstacle, StartPose, map_to_dict, validate_map
+from core.maps import AccessPoint, Goal, Map, Obstacle, StartPose, map_to_dict
 from server.api.deps import Controller, SessionDep, Viewer
+from server.api.map_rules import checked_map
+from server.api.responses import errors
 from server.errors import InvalidInputError, NotFoundError
 from server.schemas import AccessPointIn, GoalIn, MoveIn, ObstacleIn, ObstacleOut, StartIn
 from server.session import RobotSession
 
-router = APIRouter(prefix="/api/world", tags=["world"], dependencies=[Viewer])
+router = APIRouter(
+    prefix="/api/world", tags=["world"], dependencies=[Viewer], responses=errors(401)
+)
 
 
 def _checked(m: Map) -> Map:
-    problems = validate_map(m)
-    if problems:
-        raise InvalidInputError("; ".join(problems))
-    return m
+    return checked_map(m)
 
 
 def _out(session: RobotSession, o: Obstacle) -> ObstacleOut:
@@ -43,7 +44,7 @@ async def get_world(session: SessionDep) -> dict[str, object]:
     return {"type": "world", "map_version": session.map_version, "map": map_to_dict(session.map)}
 
 
-@router.post("/obstacles", status_code=201)
+@router.post("/obstacles", status_code=201, responses=errors(400, 409, 413, 422))
 async def add_obstacle(body: ObstacleIn, session: SessionDep, _c: Controller) -> ObstacleOut:
     taken = {o.id for o in session.map.obstacles}
     if body.id and body.id in taken:
@@ -54,7 +55,7 @@ async def add_obstacle(body: ObstacleIn, session: SessionDep, _c: Controller) ->
     return _out(session, o)
 
 
-@router.post("/obstacles/{obstacle_id}/move")
+@router.post("/obstacles/{obstacle_id}/move", responses=errors(400, 404, 409, 413, 422))
 async def move_obstacle(
     obstacle_id: str, body: MoveIn, session: SessionDep, _c: Controller
 ) -> ObstacleOut:
@@ -65,7 +66,7 @@ async def move_obstacle(
     return _out(session, new)
 
 
-@router.delete("/obstacles/{obstacle_id}")
+@router.delete("/obstacles/{obstacle_id}", responses=errors(404, 409, 422))
 async def delete_obstacle(obstacle_id: str, session: SessionDep, _c: Controller) -> ObstacleOut:
     old = _find(session, obstacle_id)
     obstacles = tuple(o for o in session.map.obstacles if o.id != obstacle_id)
@@ -73,7 +74,7 @@ async def delete_obstacle(obstacle_id: str, session: SessionDep, _c: Controller)
     return _out(session, old)
 
 
-@router.put("/start")
+@router.put("/start", responses=errors(400, 409, 413, 422))
 async def set_start(body: StartIn, session: SessionDep, _c: Controller) -> dict[str, object]:
     start = StartPose(body.name, body.x_m, body.y_m, body.heading_rad)
     _checked(session.map.with_start(start))
@@ -85,7 +86,7 @@ def _when(session: RobotSession) -> str:
     return "now" if session.run_state == "idle" else "at the next reset"
 
 
-@router.put("/goal")
+@router.put("/goal", responses=errors(400, 409, 413, 422))
 async def set_goal(body: GoalIn, session: SessionDep, _c: Controller) -> dict[str, object]:
     new = _checked(session.map.with_goal(Goal(body.name, body.x_m, body.y_m)))
     # The goal named first is the one the session drives to.
@@ -95,7 +96,7 @@ async def set_goal(body: GoalIn, session: SessionDep, _c: Controller) -> dict[st
     return {"type": "goal", "map_version": session.map_version, "goal_xy_m": [body.x_m, body.y_m]}
 
 
-@router.post("/access_points", status_code=201)
+@router.post("/access_points", status_code=201, responses=errors(400, 409, 413, 422))
 async def add_access_point(
     body: AccessPointIn, session: SessionDep, _c: Controller
 ) -> dict[str, object]:

@@ -1,4 +1,6 @@
-// REST client: the token (from ?token=, or typed into the status panel) and a client id.
+// REST client: a client id on every request. The token never lives in the page: opening
+// /?token=T makes the server set it as an HttpOnly, SameSite=Strict cookie and redirect to /,
+// and the browser sends that cookie with every request, the websocket and the 3D view.
 
 export class ApiError extends Error {
   constructor(
@@ -10,24 +12,20 @@ export class ApiError extends Error {
 }
 
 export class Api {
-  token: string;
   readonly clientId: string;
   onError: (message: string) => void = () => undefined;
 
   constructor() {
-    const params = new URLSearchParams(window.location.search);
-    this.token = params.get("token") ?? window.localStorage.getItem("nfnav-token") ?? "";
     this.clientId = `web-${Math.random().toString(36).slice(2, 10)}`;
   }
 
-  setToken(token: string): void {
-    this.token = token;
-    window.localStorage.setItem("nfnav-token", token);
+  // A token typed into the status panel: the server turns it into the cookie (one reload).
+  signIn(token: string): void {
+    window.location.assign(`/?token=${encodeURIComponent(token)}`);
   }
 
   async call<T>(method: string, path: string, body?: unknown): Promise<T> {
     const headers: Record<string, string> = { "X-Nfnav-Client": this.clientId };
-    if (this.token) headers["Authorization"] = `Bearer ${this.token}`;
     if (body !== undefined) headers["Content-Type"] = "application/json";
     const init: RequestInit = { method, headers };
     if (body !== undefined) init.body = JSON.stringify(body);

@@ -5,15 +5,15 @@ import type { Store, WorldMap } from "./store";
 
 export const PROTOCOL = "nfnav.v1";
 
-export function connect(store: Store, token: string): () => void {
+export function connect(store: Store): () => void {
   let ws: WebSocket | null = null;
   let closed = false;
   let retry: number | undefined;
 
   const open = (): void => {
     const scheme = window.location.protocol === "https:" ? "wss" : "ws";
-    const q = token ? `?token=${encodeURIComponent(token)}` : "";
-    ws = new WebSocket(`${scheme}://${window.location.host}/ws${q}`, [PROTOCOL]);
+    // The token, when the page has one, travels in its cookie (see core/api.ts).
+    ws = new WebSocket(`${scheme}://${window.location.host}/ws`, [PROTOCOL]);
     ws.binaryType = "arraybuffer";
     ws.onopen = () => store.dispatch({ type: "connected", connected: true });
     ws.onclose = () => {

@@ -41,15 +41,16 @@ export interface DeltaMsg {
   changes: Record<string, unknown>;
 }
 
+export interface ErrorOut {
+  type?: "error";
+  detail: string;
+}
+
 export interface GoalIn {
   type?: "goal";
   x_m: number;
   y_m: number;
   name?: string;
-}
-
-export interface HTTPValidationError {
-  detail?: ValidationError[];
 }
 
 export interface HubLinkOut {
@@ -362,14 +363,6 @@ export interface TrajectoryOut {
   x_m: number[];
   y_m: number[];
   heading_rad: number[];
-}
-
-export interface ValidationError {
-  loc: (string | number)[];
-  msg: string;
-  type: string;
-  input?: unknown;
-  ctx?: Record<string, unknown>;
 }
 
 export interface WorldMsg {

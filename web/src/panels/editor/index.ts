@@ -82,7 +82,6 @@ export const editorPanel: Panel = (ctx) => {
     const headers: Record<string, string> = {
       "Content-Type": "application/octet-stream",
       "X-Nfnav-Client": ctx.api.clientId,
-      Authorization: `Bearer ${ctx.api.token}`,
     };
     const r = await fetch(`/api/maps/${stem}/import?format=${suffix}&resolution_m=0.05`, {
       method: "POST",

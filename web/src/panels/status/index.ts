@@ -11,8 +11,7 @@ export const statusPanel: Panel = (ctx) => {
   const stopped = el("span", { id: "status-stop", class: "message" });
   const lease = el("span", { id: "status-lease" });
   const token = el("input", { id: "token", type: "password", placeholder: "token", size: "14" });
-  token.value = ctx.api.token;
-  token.onchange = () => ctx.api.setToken(token.value.trim());
+  token.onchange = () => ctx.api.signIn(token.value.trim());
   const take = el("button", { id: "take-control" }, "Take control");
   take.onclick = () => ctx.api.send("POST", "/api/lease/takeover", { name: ctx.api.clientId });
   const msg = el("span", { id: "status-message", class: "message" });

@@ -1,6 +1,7 @@
 // 3D: the viser scene the server runs beside the console, embedded as an iframe.
 // Its address comes from GET /api/session (viser_url, a path on the console's own address;
-// null when the server runs --no-3d). The token goes along for browsers on other machines.
+// null when the server runs --no-3d). Browsers on other machines are let in by the token's
+// cookie, which the iframe's requests carry (same origin).
 import type { SessionOut } from "../../generated/api";
 import { el, type Panel } from "../../core/panel";
 
@@ -18,8 +19,7 @@ export const view3dPanel: Panel = (ctx) => {
         return;
       }
       note.textContent = "";
-      const token = ctx.api.token;
-      const src = token ? `${s.viser_url}?token=${encodeURIComponent(token)}` : s.viser_url;
+      const src = s.viser_url;
       link.href = src;
       link.hidden = false;
       frame = el("iframe", { id: "view3d-frame", class: "view3d", src, title: "3D view" });
