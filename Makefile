@@ -59,11 +59,11 @@ e2e: $(STAMP) web browser
 	cd web && NFNAV_CHROMIUM=$(CHROMIUM) npm run e2e
 
 lint: $(STAMP)
-	$(BIN)/ruff check cli core server tests
-	$(BIN)/ruff format --check cli core server tests
+	$(BIN)/ruff check cli client core server tests examples
+	$(BIN)/ruff format --check cli client core server tests examples
 
 typecheck: $(STAMP)
-	$(BIN)/mypy cli core server
+	$(BIN)/mypy cli client core server
 
 pytest: $(STAMP) web avr
 	$(BIN)/python -m pytest -n 2 -q
