@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -33,8 +34,16 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str,
         pytest.fail("the web app is not built: run `make web` (make test does it first)")
     tmp = tmp_path_factory.mktemp("wheel")
     dist = tmp / "dist"
+    # A copy of the source tree: setuptools builds in the tree's build/, which two test
+    # workers building at once (or a stale earlier build) would share.
+    source = tmp / "source"
+    skip = shutil.ignore_patterns(
+        ".git", ".venv", "node_modules", "build", "dist", "*.egg-info", "__pycache__",
+        ".hypothesis", ".mypy_cache", ".ruff_cache", ".pytest_cache", "web", "tests",
+    )  # fmt: skip
+    shutil.copytree(ROOT, source, symlinks=True, ignore=skip)
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation",
+        [sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "--no-build-isolation",
          "-q", "-w", str(dist)],
         check=True, cwd=tmp,
     )  # fmt: skip
