@@ -29,6 +29,7 @@ import os
 import secrets
 import threading
 import time
+from array import array
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -69,7 +70,8 @@ class SoakParams:
 
 @dataclass(slots=True)
 class _Tally:
-    latencies_ms: list[float] = field(default_factory=list)
+    # Compact (8 bytes a value): the soak runs in the console's process and measures its memory.
+    latencies_ms: array[float] = field(default_factory=lambda: array("d"))
     messages: int = 0
     errors: list[str] = field(default_factory=list)
     dropped: int = 0
@@ -114,6 +116,10 @@ async def _viewer(
                 subprotocols=["nfnav.v1"],  # type: ignore[list-item]
                 max_size=None,
                 open_timeout=30.0,
+                # A slow reader stops reading the socket while it dawdles, so the client
+                # library's own keep-alive pings would time out and drop it (the server is
+                # not the one leaving): slow viewers answer the server's pings only.
+                ping_interval=None if kind == "slow" else 20.0,
             ) as ws:
                 while True:
                     left = leave_at - time.monotonic()
@@ -138,7 +144,7 @@ async def _viewer(
         except ConnectionClosed as exc:
             with lock:
                 tally.dropped += 1
-                tally.errors.append(f"viewer ({kind}) dropped by the server: {exc}")
+                tally.errors.append(f"viewer ({kind}) connection closed: {exc}")
             return
         except (OSError, TimeoutError) as exc:
             with lock:
@@ -234,7 +240,9 @@ def _control(
         call("DELETE", "/api/lease", {200})
 
 
-def _percentiles(values_ms: list[float], keys: tuple[str, ...]) -> dict[str, float | None]:
+def _percentiles(
+    values_ms: list[float] | array[float], keys: tuple[str, ...]
+) -> dict[str, float | None]:
     if not values_ms:
         return dict.fromkeys(keys)
     a = np.asarray(values_ms)
