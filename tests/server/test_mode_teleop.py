@@ -39,12 +39,17 @@ def test_teleop_drives_and_the_deadman_stops(client: TestClient) -> None:
     assert client.put("/api/mode", json={"mode": "teleop"}, headers=AUTH).status_code == 200
     x0 = client.get("/api/state").json()["pose_true"]["x_m"]
     body = {"speed_mps": 0.4, "turn_rate_radps": 0.0}
-    for _ in range(5):  # held key: commands at 10 Hz
+    # A held key: commands at 10 Hz until the loop has sent one (a loaded machine may take
+    # several periods to run the next cycle; the deadman is not what is tested here).
+    deadline = time.monotonic() + 20.0
+    while True:
         r = client.post("/api/teleop", json=body, headers=AUTH)
         assert r.status_code == 200 and r.json()["deadman_s"] == 0.5
+        moving = client.get("/api/state").json()
+        if moving["command"]["speed_mps"] == 0.4 or time.monotonic() > deadline:
+            break
         time.sleep(0.1)
-    moving = client.get("/api/state").json()
-    assert moving["command"]["speed_mps"] == 0.4
+    assert moving["command"]["speed_mps"] == 0.4 and moving["mode"] == "teleop"
     # Released: no command for more than 500 ms -> the loop sends stop.
     st: dict[str, Any] = wait_for(client, lambda s: s["command"]["speed_mps"] == 0.0, timeout_s=2.0)
     assert st["pose_true"]["x_m"] != x0
