@@ -339,6 +339,11 @@ class PlannedNavigator:
             self._setup(obs, goal)
             costmap = self._costmap
             assert costmap is not None
+        if not obs.in_control and self._path is not None:
+            # Someone else drives (teleop, or stop while the clock runs): the layers keep up, but
+            # no re-plan and no progress watch until the navigator's commands count again
+            # (then "off the path" re-plans at once).
+            return self._hold(obs)
         why = self._needs_replan(obs)
         soon = obs.time_s - self._planned_at_s < self.params.replan_min_interval_s
         if not why and not soon and self._path is not None and self.follower.has_path:

@@ -202,6 +202,26 @@ def test_unreachable_robot_is_a_clear_error(tmp_path: Path) -> None:
         console(tmp_path, "socket://127.0.0.1:9")
 
 
+def _run_to_the_end(client: TestClient, timeout_s: float) -> dict[str, object]:
+    """Start the run and wait until it finishes, starting it again as an operator would
+    when the driver stopped it: the emulator shares this process (and a loaded machine's
+    cores), so a SIP may now and then come later than the driver's 500 ms, which stops the
+    robot, as it must. What is tested here is where the run ends, not the link."""
+    deadline = time.monotonic() + timeout_s
+    starts = 0
+    while time.monotonic() < deadline:
+        st: dict[str, object] = client.get("/api/state").json()
+        if st["run_state"] == "finished":
+            return st
+        link = st["link"]
+        assert isinstance(link, dict)
+        idle = st["run_state"] != "running" and link["state"] == "connected" and starts < 5
+        if idle and client.post("/api/run/start", headers=AUTH).status_code == 200:
+            starts += 1
+        time.sleep(0.1)
+    raise AssertionError(f"the run did not finish in {timeout_s} s ({starts} starts)")
+
+
 def test_hub_feeds_the_localiser_and_the_navigator_drives_on_it(tmp_path: Path) -> None:
     aps = (AccessPoint("ap1", -3.0, 3.0), AccessPoint("ap2", 4.0, -3.0))
     dev = P3ATDevice(robot_map(aps), START, EmulatorConfig())
@@ -220,8 +240,7 @@ def test_hub_feeds_the_localiser_and_the_navigator_drives_on_it(tmp_path: Path) 
     ):
         st = wait_for(client, lambda s: s["pose_est"] is not None and s["attitude_est"], 5.0)
         assert st["link"]["hub"]["state"] == "connected"
-        assert client.post("/api/run/start", headers=AUTH).status_code == 200
-        st = wait_for(client, lambda s: s["run_state"] == "finished", 40.0)
+        st = _run_to_the_end(client, timeout_s=90.0)
         with lock:
             true = dev.true_pose
         est = st["pose_est"]
