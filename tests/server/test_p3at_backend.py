@@ -146,7 +146,10 @@ def test_pulled_link_stops_the_console_and_only_the_operator_resumes(
             )
             time.sleep(0.1)
         assert true_x(emulator) > x0 + 0.05
-        # The track continued across the reconnection (odometry restarted at zero).
+        # The track continued across the reconnection (odometry restarted at zero). Compared
+        # once the robot stands (the deadman stops it), so the state's age does not count.
+        wait_for(client, lambda s: s["command"]["speed_mps"] == 0.0, 5.0)
+        time.sleep(1.0)
         st = client.get("/api/state").json()
         assert st["pose_true"]["x_m"] == pytest.approx(true_x(emulator), abs=0.15)
 
