@@ -26,8 +26,8 @@ from starlette.websockets import WebSocketDisconnect, WebSocketState
 from websockets.asyncio.client import ClientConnection, connect
 from websockets.exceptions import ConnectionClosed, InvalidHandshake
 
-from server.api.security import presented_token, set_token_cookie, token_matches
-from server.settings import Settings, is_loopback
+from server.api.security import may_watch, presented_token, set_token_cookie, token_matches
+from server.settings import Settings
 
 __all__ = ["PREFIX", "router"]
 
@@ -44,10 +44,6 @@ def _viser_port(request_app: object) -> int | None:
     return None if server is None else int(server.get_port())
 
 
-def _allowed(host: str | None, token: str | None, settings: Settings) -> bool:
-    return is_loopback(host) or token_matches(token, settings.token)
-
-
 def _fetch(url: str) -> tuple[int, str, bytes]:
     try:
         with urllib.request.urlopen(url, timeout=5.0) as r:
@@ -62,7 +58,7 @@ async def view3d_files(path: str, request: Request) -> Response:
     query_token = request.query_params.get("token")
     token = presented_token(request.headers, request.cookies, query_token)
     host = request.client.host if request.client else None
-    if not _allowed(host, token, settings):
+    if not may_watch(host, token, settings):
         return Response(
             "the 3D view from another machine needs the token: open the console with "
             "?token=T (printed by 'nfnav serve')",
@@ -84,7 +80,7 @@ async def view3d_socket(ws: WebSocket) -> None:
     settings: Settings = ws.app.state.settings
     host = ws.client.host if ws.client else None
     token = presented_token(ws.headers, ws.cookies, ws.query_params.get("token"))
-    if not _allowed(host, token, settings):
+    if not may_watch(host, token, settings):
         await ws.close(code=1008, reason="the 3D view needs the token")
         return
     port = _viser_port(ws.app)

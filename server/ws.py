@@ -38,10 +38,10 @@ import time
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from core.maps import map_to_dict
-from server.api.security import presented_token, token_matches
+from server.api.security import may_watch, presented_token
 from server.grid_codec import GridFrame, encode_delta, encode_full
 from server.session import RobotSession
-from server.settings import Settings, is_loopback
+from server.settings import Settings
 
 __all__ = ["PROTOCOL", "router"]
 
@@ -175,7 +175,7 @@ async def websocket_endpoint(ws: WebSocket) -> None:
         return
     host = ws.client.host if ws.client else None
     token = presented_token(ws.headers, ws.cookies, ws.query_params.get("token"))
-    if not is_loopback(host) and not token_matches(token, settings.token):
+    if not may_watch(host, token, settings):
         await ws.close(
             code=1008,
             reason="viewing from another machine needs the token (Authorization: Bearer T)",

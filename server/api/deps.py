@@ -20,11 +20,11 @@ from typing import Annotated
 from fastapi import Depends, Header, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from server.api.security import RateLimiter, presented_token, token_matches
+from server.api.security import RateLimiter, may_watch, presented_token, token_matches
 from server.errors import ControlDenied, RateLimited
 from server.maps_store import MapStore
 from server.session import RobotSession
-from server.settings import Settings, is_loopback
+from server.settings import Settings
 
 __all__ = [
     "ClientId",
@@ -69,10 +69,9 @@ _bearer = HTTPBearer(
 
 async def request_token(
     request: Request,
-    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+    # Declares the bearer scheme in the OpenAPI; the header itself is read below.
+    _credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> str | None:
-    if credentials is not None:
-        return credentials.credentials.strip()
     return presented_token(request.headers, request.cookies, request.query_params.get("token"))
 
 
@@ -88,9 +87,7 @@ ClientId = Annotated[str, Depends(client_id)]
 
 async def require_viewer(request: Request, settings: SettingsDep, token: Token) -> None:
     host = request.client.host if request.client else None
-    if is_loopback(host):
-        return
-    if not token_matches(token, settings.token):
+    if not may_watch(host, token, settings):
         raise ControlDenied(
             "viewing from another machine needs the token: send 'Authorization: Bearer T'",
             status_code=401,

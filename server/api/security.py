@@ -38,7 +38,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from server.api.responses import error_response
-from server.settings import Settings
+from server.settings import Settings, is_loopback
 
 __all__ = [
     "CONSOLE_CSP",
@@ -51,6 +51,7 @@ __all__ = [
     "SecurityHeaders",
     "install_security",
     "max_upload_bytes",
+    "may_watch",
     "presented_token",
     "set_token_cookie",
     "token_matches",
@@ -64,6 +65,12 @@ def set_token_cookie(response: Response, token: str) -> None:
     """Give the browser the token as :data:`TOKEN_COOKIE`: HttpOnly (no script reads it),
     SameSite=Strict (no other site's page sends it), for the whole console."""
     response.set_cookie(TOKEN_COOKIE, token, httponly=True, samesite="strict", path="/")
+
+
+def may_watch(host: str | None, token: str | None, settings: Settings) -> bool:
+    """The viewing rule of REST, ``/ws`` and ``/view3d``: loopback clients always, others
+    with the token."""
+    return is_loopback(host) or token_matches(token, settings.token)
 
 
 def presented_token(
