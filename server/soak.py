@@ -155,22 +155,6 @@ async def _viewer(
                 tally.reconnects += 1
 
 
-def _controller(
-    base_url: str,
-    token: str,
-    p: SoakParams,
-    start: float,
-    tally: _Tally,
-    lock: threading.Lock,
-    done: threading.Event,
-) -> None:
-    try:
-        _control(base_url, token, p, start, tally, lock, done)
-    except Exception as exc:  # counted, never silent: the soak reports it as an error
-        with lock:
-            tally.errors.append(f"controller failed: {type(exc).__name__}: {exc}")
-
-
 def _control(
     base_url: str,
     token: str,
@@ -287,12 +271,15 @@ def run_soak(p: SoakParams) -> dict[str, object]:
     lock = threading.Lock()
     done = threading.Event()
     start = time.monotonic()
-    controller = threading.Thread(
-        target=_controller,
-        args=(base_url, token, p, start, tally, lock, done),
-        name="soak-controller",
-        daemon=True,
-    )
+
+    def control() -> None:
+        try:
+            _control(base_url, token, p, start, tally, lock, done)
+        except Exception as exc:  # counted, never silent: the soak reports it as an error
+            with lock:
+                tally.errors.append(f"controller failed: {type(exc).__name__}: {exc}")
+
+    controller = threading.Thread(target=control, name="soak-controller", daemon=True)
     controller.start()
     n_slow = round(p.viewers * p.slow_share)
     n_reconnect = round(p.viewers * p.reconnect_share)
