@@ -551,13 +551,16 @@ class RobotSession:
 
     async def _run_on_robot(self) -> None:
         """One cycle per robot packet, in every run state (the robot lives in real time)."""
+        period = self.settings.control_period_s
         last = time.monotonic()
         while True:
-            fresh = await asyncio.to_thread(self.backend.wait_tick, 0.3)
+            asked = time.monotonic()
+            fresh = await asyncio.to_thread(self.backend.wait_tick, period)
             if not fresh:
-                # No packet: the link is down or slow. Cycle anyway (at a calmer pace) so
-                # the state, and a stop decided by the driver, still reach the clients.
-                await asyncio.sleep(0.1)
+                # No packet within a control period: the link is down or slow. Cycle anyway,
+                # at the control rate, so the state and a stop decided by the driver reach
+                # the clients within one period.
+                await asyncio.sleep(max(0.0, period - (time.monotonic() - asked)))
             self._guarded_cycle()
             now = time.monotonic()
             self.rate_hz = 1.0 / (now - last) if now > last else 0.0

@@ -125,9 +125,7 @@ def test_pulled_link_stops_the_console_and_only_the_operator_resumes(
         finally:
             driving.clear()
             keys.join()
-        # The driver's 500 ms, then the console's next cycle (on a silent link it cycles every
-        # 0.4 s: a 0.3 s wait for a SIP and 0.1 s), then the test's poll on a loaded machine.
-        assert stopped_after_s < 0.5 + 0.4 + 0.5
+        assert stopped_after_s < 0.5 + 0.3  # the driver's 500 ms, plus one state poll
         assert "link lost" in st["stop_reason"] or "no SIP" in st["stop_reason"]
         # The client reconnects by itself, but the robot stays stopped ...
         st = wait_for(client, lambda s: s["link"]["state"] == "connected", 5.0)
@@ -267,8 +265,7 @@ def test_a_silent_robot_stops_the_run_and_the_console_says_so(
             emulator.device.faults.silent = True  # SIPs stop; commands are still obeyed
         went_silent = time.monotonic()
         st = wait_for(client, lambda s: s["mode"] == "stop", 2.0)
-        # 500 ms, the console's next cycle on a silent link (0.4 s), the poll on a loaded machine.
-        assert time.monotonic() - went_silent < 0.5 + 0.4 + 0.5
+        assert time.monotonic() - went_silent < 0.5 + 0.35  # 500 ms, a tick, one poll
         assert "no SIP" in st["stop_reason"] and st["run_state"] == "paused"
         # The driver's E_STOP reached the robot, which still listens.
         with emulator.lock:
