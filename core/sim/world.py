@@ -3,8 +3,11 @@
 Every obstacle becomes one or more shapes on the space's static body, in world metres:
 
 - ``polygon`` -> convex ``Poly`` pieces (the polygon itself when convex, which is the fast
-  path for the thousands of rectangles of a bitmap import; else pymunk's convex
-  decomposition, checked by area, with ear clipping as the fallback);
+  path for the thousands of rectangles of a bitmap import; else an earcut triangulation
+  whose triangles are merged across their shared edges while the union stays convex:
+  Hertel and Mehlhorn's method, at most four times the fewest convex pieces). pymunk's own
+  ``convex_decomposition`` is not used: it is marked beta and crashed the process (a
+  segfault, which no ``try`` catches) on a drawn star-shaped polygon;
 - ``polyline`` -> one ``Segment`` per leg with radius ``thickness_m / 2`` (capsules, so the
   joints between legs are round and have no gaps);
 - ``circle`` -> a ``Circle`` of ``radius_m`` at ``points[0]``;
@@ -26,8 +29,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Final
 
+import mapbox_earcut
+import numpy as np
 import pymunk
-from pymunk.autogeometry import convex_decomposition
 
 from core.maps.model import Map, Obstacle, Point
 
@@ -40,9 +44,9 @@ __all__ = [
     "SurfaceModel",
     "build_static_shapes",
     "convex_pieces",
-    "ear_clip",
     "merge_boxes",
     "polygon_area",
+    "triangulate",
 ]
 
 # Identifiers, not parameters: pymunk needs integer tags to route contacts and queries.
@@ -52,7 +56,6 @@ OBSTACLE_CATEGORY: Final = 0b01
 ROBOT_CATEGORY: Final = 0b10
 BOUNDARY_THICKNESS_M: Final = 1.0
 
-_AREA_REL_TOL = 1e-6
 _SNAP_M = 1e-9  # coordinates this close count as the same edge when merging boxes
 
 Box = tuple[float, float, float, float]  # xmin, ymin, xmax, ymax
@@ -97,32 +100,63 @@ def _dedupe(points: Sequence[Point], closed: bool = True) -> list[Point]:
     return out
 
 
-def ear_clip(points: Sequence[Point]) -> list[tuple[Point, Point, Point]]:
-    """Triangulate a simple counter-clockwise polygon by ear clipping (O(n^3), small n)."""
-    remaining = list(points)
-    triangles: list[tuple[Point, Point, Point]] = []
-    guard = 0
-    while len(remaining) > 3 and guard < 4 * len(points) ** 2:
-        guard += 1
-        n = len(remaining)
-        for i in range(n):
-            a, b, c = remaining[i - 1], remaining[i], remaining[(i + 1) % n]
-            if _cross(a, b, c) <= 0.0:
-                continue  # reflex or flat corner: not an ear
-            inside = any(
-                _cross(a, b, p) >= 0.0 and _cross(b, c, p) >= 0.0 and _cross(c, a, p) >= 0.0
-                for p in remaining
-                if p not in (a, b, c)
-            )
-            if not inside:
-                triangles.append((a, b, c))
-                del remaining[i]
-                break
-        else:
-            break  # degenerate input (self-touching): keep what we have
-    if len(remaining) == 3 and polygon_area(remaining) > 0.0:
-        triangles.append((remaining[0], remaining[1], remaining[2]))
-    return triangles
+def triangulate(points: Sequence[Point]) -> list[tuple[Point, Point, Point]]:
+    """Triangles (counter-clockwise) covering a simple polygon (either winding), by earcut.
+
+    Zero-area triangles (collinear vertices) are left out: they add no solid.
+    """
+    ring = _dedupe(points)
+    return [(ring[a], ring[b], ring[c]) for a, b, c in _triangle_indices(ring)]
+
+
+def _triangle_indices(ring: Sequence[Point]) -> list[tuple[int, int, int]]:
+    if len(ring) < 3:
+        return []
+    flat = mapbox_earcut.triangulate_float64(
+        np.asarray(ring, dtype=np.float64), np.array([len(ring)], dtype=np.uint32)
+    )
+    out: list[tuple[int, int, int]] = []
+    for k in range(0, len(flat), 3):
+        a, b, c = (int(i) for i in flat[k : k + 3])
+        turn = _cross(ring[a], ring[b], ring[c])
+        if turn > 0.0:
+            out.append((a, b, c))
+        elif turn < 0.0:
+            out.append((a, c, b))
+    return out
+
+
+def _merge_convex(ring: Sequence[Point], triangles: list[tuple[int, int, int]]) -> list[list[int]]:
+    """Hertel-Mehlhorn: drop each shared edge whose two pieces' union stays convex."""
+    pieces: dict[int, list[int]] = {k: list(t) for k, t in enumerate(triangles)}
+    owner: dict[tuple[int, int], int] = {}
+    for k, piece in pieces.items():
+        for i, u in enumerate(piece):
+            owner[(u, piece[(i + 1) % len(piece)])] = k
+    shared = [(u, v) for (u, v) in owner if u < v and (v, u) in owner]
+    for u, v in shared:
+        p_id, q_id = owner.get((u, v)), owner.get((v, u))
+        if p_id is None or q_id is None or p_id == q_id:
+            continue
+        p, q = pieces[p_id], pieces[q_id]
+        iu = p.index(u)
+        p_rot = p[iu + 1 :] + p[: iu + 1]  # v ... u (p runs u -> v)
+        iv = q.index(v)
+        q_rot = q[iv + 1 :] + q[: iv + 1]  # u ... v (q runs v -> u)
+        merged = p_rot + q_rot[1:-1]
+        n = len(merged)
+        corners = (merged.index(u), merged.index(v))
+        if any(
+            _cross(ring[merged[c - 1]], ring[merged[c]], ring[merged[(c + 1) % n]]) < 0.0
+            for c in corners
+        ):
+            continue
+        pieces[p_id] = merged
+        del pieces[q_id]
+        del owner[(u, v)], owner[(v, u)]
+        for i, a in enumerate(merged):
+            owner[(a, merged[(i + 1) % n])] = p_id
+    return list(pieces.values())
 
 
 def convex_pieces(points: Sequence[Point]) -> list[list[Point]]:
@@ -138,15 +172,7 @@ def convex_pieces(points: Sequence[Point]) -> list[list[Point]]:
         return []
     if _is_convex_ccw(ring):
         return [ring]
-    try:
-        hulls = convex_decomposition([*ring, ring[0]], 0.0)
-        pieces = [_dedupe([(v.x, v.y) for v in hull]) for hull in hulls]
-        covered = sum(abs(polygon_area(p)) for p in pieces)
-        if abs(covered - area) <= _AREA_REL_TOL * area:
-            return pieces
-    except AssertionError:
-        pass  # pymunk refused the ring (e.g. self-touching): triangulate instead
-    return [list(t) for t in ear_clip(ring)]
+    return [[ring[i] for i in piece] for piece in _merge_convex(ring, _triangle_indices(ring))]
 
 
 def _as_box(obstacle: Obstacle) -> Box | None:

@@ -18,9 +18,9 @@ from core.sim.world import (
     OBSTACLE_COLLISION_TYPE,
     build_static_shapes,
     convex_pieces,
-    ear_clip,
     merge_boxes,
     polygon_area,
+    triangulate,
 )
 from tests.sim.conftest import open_map
 
@@ -51,8 +51,8 @@ def test_u_shape_splits_into_convex_pieces_of_the_same_area() -> None:
     assert sum(polygon_area(p) for p in pieces) == pytest.approx(polygon_area(U_SHAPE))
 
 
-def test_ear_clipping_covers_the_polygon() -> None:
-    triangles = ear_clip(U_SHAPE)
+def test_triangulation_covers_the_polygon() -> None:
+    triangles = triangulate(U_SHAPE)
     assert len(triangles) == len(U_SHAPE) - 2
     assert sum(polygon_area(t) for t in triangles) == pytest.approx(polygon_area(U_SHAPE))
 
@@ -146,3 +146,15 @@ def test_merged_and_unmerged_worlds_read_the_same_sonar(p3at: RobotSpec) -> None
         merged, _, _ = rigs[0].measure(0.0, 0.0, float(heading))
         single, _, _ = rigs[1].measure(0.0, 0.0, float(heading))
         np.testing.assert_allclose(merged, single, atol=1e-9)
+
+
+def test_a_comb_decomposes_into_its_teeth_and_spine() -> None:
+    # 200 teeth on a spine: 802 vertices, many reflex corners. The merged triangles must
+    # cover it exactly, convex, and not much more finely than its 201 natural pieces.
+    ring = [(0.0, 0.0), (200.0, 0.0)]
+    for k in range(199, -1, -1):
+        ring += [(k + 1.0, 2.0), (k + 0.5, 2.0), (k + 0.5, 1.0), (k + 0.0, 1.0)]
+    pieces = convex_pieces(ring)
+    assert all(_is_convex_ccw(p) for p in pieces)
+    assert sum(polygon_area(p) for p in pieces) == pytest.approx(polygon_area(ring), rel=1e-9)
+    assert 201 <= len(pieces) <= 4 * 201
