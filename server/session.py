@@ -1,7 +1,7 @@
 """One robot session per server: the backend, the navigator, the control loop and its task.
 
 State machine (``run_state``): ``idle`` (after start-up or reset) -> ``running`` (the
-asyncio task cycles at the control period, paced at k x real time or unpaced for
+control thread cycles at the control period, paced at k x real time or unpaced for
 ``speed=max``) <-> ``paused`` (single steps on request) -> ``finished`` (goal reached in
 auto mode). ``mode`` chooses the command each cycle: ``stop`` (the default; the navigator
 still steps so its grid keeps up), ``auto`` (the navigator's command), ``teleop`` (the
@@ -9,8 +9,14 @@ latest teleop command, or stop when none came for ``teleop_deadman_s`` of wall t
 ``lock:<behaviour>`` where the navigator offers ``lock_behaviour``.
 
 Stop and e-stop need no lease: they set mode ``stop`` at once (e-stop also pauses).
-``stop_reason`` says why the robot is stopped (empty while it may move). All mutation
-happens on the event loop's thread, so a cycle never sees half an edit.
+``stop_reason`` says why the robot is stopped (empty while it may move).
+
+Threads: the control loop runs in a thread of its own, so its pace does not depend on how
+busy the event loop is (fifty viewers' sends, a map import); a slow cycle cannot delay the
+REST answers either. The session's lock (``lock``) is held for each cycle and by every
+method that changes the session or reads it whole (``state``, ``grid_frame``), so a cycle
+never sees half an edit and a viewer never half a cycle. REST handlers run on the event
+loop, one at a time; a new state wakes the websocket senders through the event loop.
 
 The backend (:mod:`server.backends`) is the simulator or a P3-AT. A robot is paced by its
 own packets and cycles in every run state (only the command depends on the mode); speed
@@ -22,11 +28,15 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import logging
 import math
+import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import replace
+from typing import Concatenate, ParamSpec, TypeVar
 
 from core.drivers.backend import P3ATRobot
 from core.loop import ComponentFault, Cycle
@@ -61,6 +71,24 @@ _log = logging.getLogger(__name__)
 _TRAJECTORY_POINTS = 20000
 _MAX_BATCH_WALL_S = 0.02  # at speed=max, yield to the websockets at least this often
 _CYCLE_INTERVALS = 16384  # about 27 minutes of cycles at 10 Hz
+_JOIN_TIMEOUT_S = 5.0  # a cycle, or a driver call the robot does not answer, ends by then
+
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def _locked(
+    method: Callable[Concatenate[RobotSession, _P], _R],
+) -> Callable[Concatenate[RobotSession, _P], _R]:
+    """Run ``method`` under the session's lock (between two control cycles)."""
+
+    @functools.wraps(method)
+    def run(self: RobotSession, /, *args: _P.args, **kwargs: _P.kwargs) -> _R:
+        with self.lock:
+            return method(self, *args, **kwargs)
+
+    return run
 
 
 def with_obstacle_ids(world_map: Map) -> Map:
@@ -125,9 +153,16 @@ class RobotSession:
         self.stamp_unix_s = time.time()
         self.trajectory: deque[tuple[float, float, float, float]] = deque(maxlen=_TRAJECTORY_POINTS)
         self._state_cache: tuple[int, dict[str, object]] | None = None
-        self._wake = asyncio.Event()
-        self._published = asyncio.Event()
-        self._task: asyncio.Task[None] | None = None
+        #: Held for each control cycle and by every change to the session (see the module
+        #: docstring). Re-entrant: one change may call another (load_map resets).
+        self.lock = threading.RLock()
+        self._wake = threading.Event()  # the control thread: something changed
+        self._closing = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._published = asyncio.Event()  # the websocket senders: a newer state
+        self._event_loop: asyncio.AbstractEventLoop | None = None
+        self._event_loop_thread = threading.get_ident()
+        self._publish_pending = False
         # The next cycle may be slow without being a fault: the first after a start, a
         # navigator reset or a map edit sets the planner up (rasterises the map, first plan).
         self._overrun_grace = True
@@ -195,11 +230,24 @@ class RobotSession:
         self.backend.rewire(self.navigator, self._goal_xy(), self.tuning.localiser_params)
 
     def touch(self) -> None:
-        """Something visible changed without a cycle: publish a new state."""
-        self.seq += 1
-        self.stamp_unix_s = time.time()
+        """Something visible changed: publish a new state (from any thread)."""
+        with self.lock:
+            self.seq += 1
+            self.stamp_unix_s = time.time()
         self._wake.set()
-        # Wake every websocket sender waiting for a newer state, then arm a fresh event.
+        loop = self._event_loop
+        if loop is None or threading.get_ident() == self._event_loop_thread:
+            self._publish()
+        elif not self._publish_pending:
+            # From the control thread: the senders' event belongs to the event loop. One
+            # wake-up at a time is enough (a sender reads the newest state when it runs).
+            self._publish_pending = True
+            with contextlib.suppress(RuntimeError):  # the event loop has closed
+                loop.call_soon_threadsafe(self._publish)
+
+    def _publish(self) -> None:
+        """Wake every websocket sender waiting for a newer state, then arm a fresh event."""
+        self._publish_pending = False
         self._published.set()
         self._published = asyncio.Event()
 
@@ -220,6 +268,7 @@ class RobotSession:
         self.backend.release()
         self.stop_reason = ""
 
+    @_locked
     def start_run(self) -> None:
         if self.goal is None and self.mode == "stop":
             raise NotAllowedError("the map has no goal: set one with PUT /api/world/goal")
@@ -230,6 +279,7 @@ class RobotSession:
         self._overrun_grace = True
         self.touch()
 
+    @_locked
     def pause(self) -> None:
         if self.run_state == "running":
             self.run_state = "paused"
@@ -237,6 +287,7 @@ class RobotSession:
                 self._halt("paused")
         self.touch()
 
+    @_locked
     def step_once(self) -> None:
         if self.hardware:
             raise NotAllowedError(
@@ -249,6 +300,7 @@ class RobotSession:
         if self.run_state == "idle":
             self.run_state = "paused"
 
+    @_locked
     def reset(self) -> None:
         self.run_state = "idle"
         self.mode = "stop"
@@ -260,6 +312,7 @@ class RobotSession:
         self.last_cycle = None
         self.touch()
 
+    @_locked
     def stop(self, reason: str = "stopped by the operator") -> None:
         """Stop now: from any client, no lease needed. The next cycle sends stop."""
         self.mode = "stop"
@@ -267,6 +320,7 @@ class RobotSession:
         self._halt(reason)
         self.touch()
 
+    @_locked
     def estop(self) -> None:
         """E-stop: the robot gets E_STOP at once (the simulator halts), the run pauses."""
         self.mode = "stop"
@@ -277,6 +331,7 @@ class RobotSession:
             self.run_state = "paused"
         self.touch()
 
+    @_locked
     def set_speed(self, factor: float | None) -> None:
         if self.hardware and factor != 1.0:
             raise NotAllowedError(
@@ -285,6 +340,7 @@ class RobotSession:
         self.speed_factor = factor
         self.touch()
 
+    @_locked
     def set_controller(self, name: str) -> None:
         if name not in controller_names():
             raise InvalidInputError(
@@ -296,6 +352,7 @@ class RobotSession:
         self._rewire()
         self.touch()
 
+    @_locked
     def set_planner(self, name: str) -> None:
         """Switch the planning layer live (none / grid / map); the run goes on."""
         if name not in PLANNER_MODES:
@@ -303,6 +360,7 @@ class RobotSession:
         self.planner = name
         self.set_controller(self.controller)
 
+    @_locked
     def install_navigator(self, navigator: Navigator) -> None:
         """Drive on ``navigator`` from the next cycle (same controller, e.g. new parameters).
 
@@ -324,10 +382,12 @@ class RobotSession:
         self._rewire()
         self.touch()
 
+    @_locked
     def reset_localiser(self) -> None:
         """Restart the localiser (when one runs) at the robot's pose with the tuned noises."""
         self._rewire()
 
+    @_locked
     def set_mode(self, mode: str) -> None:
         lock = behaviour_lock(self.navigator)
         if mode.startswith("lock:"):
@@ -357,6 +417,7 @@ class RobotSession:
             self._teleop, self._teleop_wall_s = Command.stop(), -math.inf
         self.touch()
 
+    @_locked
     def teleop(self, speed_mps: float, turn_rate_radps: float) -> Command:
         if self.mode != "teleop":
             raise NotAllowedError(f"mode is {self.mode!r}: switch to teleop first (PUT /api/mode)")
@@ -373,6 +434,7 @@ class RobotSession:
         return self._teleop
 
     # -- the live map -----------------------------------------------------------------------
+    @_locked
     def set_map(self, world_map: Map, *, new_goal: bool = False) -> None:
         """Replace the live map; the simulator and the loop see it from the next cycle."""
         self.map = with_obstacle_ids(world_map)
@@ -388,6 +450,7 @@ class RobotSession:
                 self.run_state = "paused"
         self.touch()
 
+    @_locked
     def load_map(self, world_map: Map) -> None:
         """Switch to another map: a fresh run at its first start (a robot is taken to stand
         there: its odometry is re-anchored)."""
@@ -399,6 +462,7 @@ class RobotSession:
         self._rewire()
         self.reset()
 
+    @_locked
     def set_start(self, start: StartPose) -> None:
         """The start of the next run; a robot is taken to stand there now (its odometry is
         re-anchored and the localiser restarts) whatever the run state."""
@@ -411,6 +475,7 @@ class RobotSession:
         self.touch()
 
     # -- parameters -----------------------------------------------------------------------
+    @_locked
     def set_noise(self, spec: str) -> None:
         self.backend.set_noise(spec)
         self.noise_spec = spec
@@ -494,32 +559,55 @@ class RobotSession:
         self.trajectory.append((self.backend.time_s, p.x_m, p.y_m, p.heading_rad))
 
     def ensure_task(self) -> None:
-        if self._task is None or self._task.done():
-            self._task = asyncio.get_running_loop().create_task(self._run(), name="run-loop")
+        """Start the control thread (once); call from the event loop that serves clients."""
+        if self._thread is not None and self._thread.is_alive():
+            return
+        self._event_loop = asyncio.get_running_loop()
+        self._event_loop_thread = threading.get_ident()
+        self._closing.clear()
+        self._thread = threading.Thread(target=self._control_thread, name="control-loop")
+        self._thread.daemon = True  # a hung driver call must not keep the process alive
+        self._thread.start()
 
     async def close(self) -> None:
         self.tuning.close()
-        if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
-            self._task = None
+        self._closing.set()
+        self._wake.set()
+        if self._thread is not None:
+            await asyncio.to_thread(self._thread.join, _JOIN_TIMEOUT_S)
+            if self._thread.is_alive():
+                _log.warning("the control thread did not end within %.0f s", _JOIN_TIMEOUT_S)
+            self._thread = None
         self.backend.close()
 
-    async def _run(self) -> None:
-        if self.backend.paced_by_robot:
-            await self._run_on_robot()
-            return
+    def _control_thread(self) -> None:
+        """The control loop: cycles until :meth:`close`; nothing it meets may end it."""
+        run = self._run_on_robot if self.backend.paced_by_robot else self._run_simulation
+        while not self._closing.is_set():
+            try:
+                run()
+            except Exception:
+                # Not a cycle's fault (those are caught per cycle): the loop's own
+                # bookkeeping or the backend's wait. Stop the robot, say so, go on.
+                _log.debug("control loop failure", exc_info=True)
+                with self.lock:
+                    self._fault("control loop failed: see the debug log")
+                self._closing.wait(self.settings.control_period_s)
+
+    def _cycle_locked(self) -> None:
+        with self.lock:
+            self._guarded_cycle()
+
+    def _run_simulation(self) -> None:
         period = self.settings.control_period_s
         next_due = time.monotonic()
         last = next_due
         paced = False
-        while True:
+        while not self._closing.is_set():
             if self.run_state != "running":
                 paced = False
                 self._wake.clear()
-                with contextlib.suppress(TimeoutError):
-                    await asyncio.wait_for(self._wake.wait(), timeout=0.05)
+                self._wake.wait(0.05)
                 next_due = time.monotonic()
                 continue
             k = self.speed_factor
@@ -531,12 +619,12 @@ class RobotSession:
                 batch_end = batch_start + _MAX_BATCH_WALL_S
                 cycles = 0
                 while self.run_state == "running" and time.monotonic() < batch_end:
-                    self._guarded_cycle()
+                    self._cycle_locked()
                     cycles += 1
                 self.rate_hz = cycles / max(1e-6, time.monotonic() - batch_start)
-                await asyncio.sleep(0.001)
+                self._closing.wait(0.001)  # let the REST handlers take the lock
                 continue
-            self._guarded_cycle()
+            self._cycle_locked()
             now = time.monotonic()
             dt = now - last
             last = now
@@ -547,26 +635,27 @@ class RobotSession:
             next_due += period / k
             if next_due < now - 1.0:  # fell far behind (debugger, load): do not catch up
                 next_due = now
-            await asyncio.sleep(max(0.0, next_due - now))
+            self._closing.wait(max(0.0, next_due - now))
 
-    async def _run_on_robot(self) -> None:
+    def _run_on_robot(self) -> None:
         """One cycle per robot packet, in every run state (the robot lives in real time)."""
         period = self.settings.control_period_s
         last = time.monotonic()
-        while True:
+        while not self._closing.is_set():
             asked = time.monotonic()
-            fresh = await asyncio.to_thread(self.backend.wait_tick, period)
+            fresh = self.backend.wait_tick(period)
             if not fresh:
                 # No packet within a control period: the link is down or slow. Cycle anyway,
                 # at the control rate, so the state and a stop decided by the driver reach
                 # the clients within one period.
-                await asyncio.sleep(max(0.0, period - (time.monotonic() - asked)))
-            self._guarded_cycle()
+                self._closing.wait(max(0.0, period - (time.monotonic() - asked)))
+            self._cycle_locked()
             now = time.monotonic()
             self.rate_hz = 1.0 / (now - last) if now > last else 0.0
             last = now
 
     # -- what clients see -------------------------------------------------------------------
+    @_locked
     def grid_frame(self) -> GridFrame | None:
         grid = getattr(local_controller(self.navigator), "grid", None)
         cells = getattr(grid, "cells", None)
@@ -578,6 +667,7 @@ class RobotSession:
             quantise(cells), (float(origin[0]), float(origin[1])), params.cell_m, params.limit
         )
 
+    @_locked
     def state(self) -> dict[str, object]:
         """The newest state (see :mod:`server.telemetry`), cached per ``seq``."""
         if self._state_cache is not None and self._state_cache[0] == self.seq:
