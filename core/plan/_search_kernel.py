@@ -10,8 +10,13 @@ w times the cheapest. Returns the path's cells (k x 2, start first) and its cost
 lengths, or an empty array and ``inf`` when the goal cannot be reached within
 ``max_expansions``.
 
+``dijkstra_cost(cost, sources, cell_m)`` is the same search without a goal from many sources
+at once: every cell's cheapest cost in metres (the move costs above times ``cell_m``) to the
+nearest source, ``inf`` where none reaches (hybrid A*'s heuristic).
+
 The open list is a binary heap in flat arrays; stale entries are skipped when popped (lazy
-deletion), so no decrease-key is needed.
+deletion), so no decrease-key is needed. The compiled kernels release the interpreter lock
+(``nogil``): a plan on the planner's worker thread does not stall the control loop.
 """
 
 from __future__ import annotations
@@ -25,7 +30,15 @@ import numpy.typing as npt
 
 from core.types import FloatArray
 
-__all__ = ["COMPILED", "SMOOTH_COMPILED", "astar_cost", "segment_cost", "smooth_indices"]
+__all__ = [
+    "COMPILED",
+    "DIJKSTRA_COMPILED",
+    "SMOOTH_COMPILED",
+    "astar_cost",
+    "dijkstra_cost",
+    "segment_cost",
+    "smooth_indices",
+]
 
 IntArray = npt.NDArray[np.int64]
 SQRT2 = math.sqrt(2.0)
@@ -154,6 +167,93 @@ def astar_cost(
     return out, g[goal]
 
 
+def dijkstra_cost(cost: FloatArray, sources: IntArray, cell_m: float) -> FloatArray:
+    rows, cols = cost.shape
+    n = rows * cols
+    dist = np.full(n, np.inf)
+    closed = np.zeros(n, dtype=np.bool_)
+    cap = max(1024, 2 * sources.shape[0])
+    heap_f = np.empty(cap, dtype=np.float64)
+    heap_i = np.empty(cap, dtype=np.int64)
+    size = 0
+    dr8 = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
+    dc8 = np.array([1, 0, -1, 0, 1, -1, 1, -1], dtype=np.int64)
+    step8 = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
+    for k in range(sources.shape[0]):
+        src = sources[k]
+        if dist[src] == 0.0:
+            continue
+        dist[src] = 0.0
+        heap_f[size] = 0.0  # all keys are 0: the heap order holds as they are
+        heap_i[size] = src
+        size += 1
+    while size > 0:
+        cur = heap_i[0]
+        size -= 1
+        if size > 0:
+            last_f = heap_f[size]
+            last_i = heap_i[size]
+            k = 0
+            while True:
+                child = 2 * k + 1
+                if child >= size:
+                    break
+                if child + 1 < size and heap_f[child + 1] < heap_f[child]:
+                    child += 1
+                if heap_f[child] >= last_f:
+                    break
+                heap_f[k] = heap_f[child]
+                heap_i[k] = heap_i[child]
+                k = child
+            heap_f[k] = last_f
+            heap_i[k] = last_i
+        if closed[cur]:
+            continue
+        closed[cur] = True
+        r = cur // cols
+        c = cur - r * cols
+        dc = dist[cur]
+        cc = cost[r, c]
+        for m in range(8):
+            nr = r + dr8[m]
+            nc = c + dc8[m]
+            if nr < 0 or nr >= rows or nc < 0 or nc >= cols:
+                continue
+            cn = cost[nr, nc]
+            if not math.isfinite(cn):
+                continue
+            if m >= 4 and not (
+                math.isfinite(cost[r + dr8[m], c]) and math.isfinite(cost[r, c + dc8[m]])
+            ):
+                continue
+            nxt = nr * cols + nc
+            if closed[nxt]:
+                continue
+            new = dc + (0.5 * (cell_m * step8[m])) * (cc + cn)
+            if new < dist[nxt]:
+                dist[nxt] = new
+                if size == cap:
+                    cap *= 2
+                    nf = np.empty(cap, dtype=np.float64)
+                    ni = np.empty(cap, dtype=np.int64)
+                    nf[:size] = heap_f[:size]
+                    ni[:size] = heap_i[:size]
+                    heap_f = nf
+                    heap_i = ni
+                k = size
+                size += 1
+                while k > 0:
+                    par = (k - 1) // 2
+                    if heap_f[par] <= new:
+                        break
+                    heap_f[k] = heap_f[par]
+                    heap_i[k] = heap_i[par]
+                    k = par
+                heap_f[k] = new
+                heap_i[k] = nxt
+    return dist.reshape(rows, cols)
+
+
 def segment_cost(
     cost: FloatArray,
     x0: float,
@@ -218,19 +318,20 @@ def smooth_indices(
 
 SearchFn = Callable[[FloatArray, int, int, int, int, int, float], tuple[IntArray, float]]
 SmoothFn = Callable[[FloatArray, float, float, float, FloatArray, int], IntArray]
+DijkstraFn = Callable[[FloatArray, IntArray, float], FloatArray]
 
 
-def _compile() -> tuple[SearchFn | None, SmoothFn | None]:
+def _compile() -> tuple[SearchFn | None, SmoothFn | None, DijkstraFn | None]:
     try:
         import numba
     except ImportError:
-        return None, None
+        return None, None, None
     jit = numba.njit(cache=True, nogil=True)
     global segment_cost  # the compiled smoother calls the compiled segment cost
     plain_segment = segment_cost
     segment_cost = jit(plain_segment)
     smooth = cast(SmoothFn, jit(smooth_indices))
-    return cast(SearchFn, jit(astar_cost)), smooth
+    return cast(SearchFn, jit(astar_cost)), smooth, cast(DijkstraFn, jit(dijkstra_cost))
 
 
-COMPILED, SMOOTH_COMPILED = _compile()
+COMPILED, SMOOTH_COMPILED, DIJKSTRA_COMPILED = _compile()

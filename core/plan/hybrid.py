@@ -56,9 +56,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy import sparse
-from scipy.sparse import csgraph
 
+from core.plan._search_kernel import DIJKSTRA_COMPILED, dijkstra_cost
 from core.types import FloatArray, wrap_angle
 
 __all__ = ["HybridParams", "HybridPath", "plan_hybrid"]
@@ -180,23 +179,6 @@ def _cost_to_goal(
     """Cost-weighted 8-connected distance from the goal region to every cell; None if empty."""
     rows, cols = cost.shape
     finite = np.isfinite(cost)
-    ids = np.arange(rows * cols).reshape(rows, cols)
-    heads, tails, weights = [], [], []
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        r1, c0, c1 = rows - dr, max(0, -dc), cols - max(0, dc)
-        a = (slice(0, r1), slice(c0, c1))
-        b = (slice(dr, r1 + dr), slice(c0 + dc, c1 + dc))
-        ok = finite[a] & finite[b]
-        if dr and dc:  # no corner cutting
-            ok &= finite[dr : r1 + dr, c0:c1] & finite[0:r1, c0 + dc : c1 + dc]
-        step_m = cell_m * math.hypot(dr, dc)
-        heads.append(ids[a][ok])
-        tails.append(ids[b][ok])
-        weights.append((0.5 * step_m) * (cost[a][ok] + cost[b][ok]))
-    graph = sparse.csr_matrix(
-        (np.concatenate(weights), (np.concatenate(heads), np.concatenate(tails))),
-        shape=(rows * cols, rows * cols),
-    )
     xc = origin_xy_m[0] + (np.arange(cols) + 0.5) * cell_m
     yc = origin_xy_m[1] + (np.arange(rows) + 0.5) * cell_m
     near = np.hypot(xc[None, :] - goal[0], yc[:, None] - goal[1]) <= tolerance_m
@@ -204,12 +186,11 @@ def _cost_to_goal(
     gc = math.floor((goal[0] - origin_xy_m[0]) / cell_m)
     if 0 <= gr < rows and 0 <= gc < cols:
         near[gr, gc] = True
-    sources = ids[near & finite]
+    sources = np.flatnonzero(near & finite).astype(np.int64)
     if sources.size == 0:
         return None
-    dist = csgraph.dijkstra(graph, directed=False, indices=sources, min_only=True)
-    result: FloatArray = np.asarray(dist, dtype=np.float64).reshape(rows, cols)
-    return result
+    search = DIJKSTRA_COMPILED or dijkstra_cost
+    return search(np.ascontiguousarray(cost, dtype=np.float64), sources, float(cell_m))
 
 
 def _arc(x: float, y: float, th: float, kappa: float, d: int, length_m: float, n: int) -> _Piece:

@@ -228,3 +228,40 @@ def test_bad_inputs_raise() -> None:
         HybridParams(heading_bins=0)
     with pytest.raises(ValueError):
         plan_hybrid(np.zeros((5, 5)), (0.0, 0.0), 0.1, (0.2, 0.2, 0.0), (0.3, 0.3), RADIUS_M)
+
+
+def test_the_heuristics_distance_field_equals_scipys_dijkstra() -> None:
+    """The compiled multi-source search gives exactly the distances of scipy's Dijkstra on
+    the same 8-connected graph (no corner cutting, move cost = length x mean cell cost)."""
+    from scipy import sparse
+    from scipy.sparse import csgraph
+
+    from core.plan._search_kernel import DIJKSTRA_COMPILED, dijkstra_cost
+
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        rows, cols = (int(v) for v in rng.integers(5, 60, 2))
+        cost = 1.0 + 4.0 * rng.random((rows, cols))
+        cost[rng.random((rows, cols)) < 0.25] = np.inf
+        finite = np.isfinite(cost)
+        ids = np.arange(rows * cols).reshape(rows, cols)
+        heads, tails, weights = [], [], []
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            for r in range(rows - dr):
+                for c in range(max(0, -dc), cols - max(0, dc)):
+                    r2, c2 = r + dr, c + dc
+                    if not (finite[r, c] and finite[r2, c2]):
+                        continue
+                    if dr and dc and not (finite[r2, c] and finite[r, c2]):
+                        continue
+                    heads.append(ids[r, c])
+                    tails.append(ids[r2, c2])
+                    weights.append(0.5 * 0.05 * math.hypot(dr, dc) * (cost[r, c] + cost[r2, c2]))
+        graph = sparse.csr_matrix((weights, (heads, tails)), shape=(rows * cols, rows * cols))
+        sources = np.flatnonzero(finite)[: int(rng.integers(1, 4))].astype(np.int64)
+        want = csgraph.dijkstra(graph, directed=False, indices=sources, min_only=True)
+        for search in (DIJKSTRA_COMPILED, dijkstra_cost):
+            assert search is not None
+            got = search(cost, sources, 0.05).ravel()
+            assert np.array_equal(np.isfinite(got), np.isfinite(want))
+            assert np.allclose(got[np.isfinite(got)], want[np.isfinite(want)], rtol=1e-12)
