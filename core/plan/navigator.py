@@ -18,6 +18,13 @@ every controller drives the same plan) and per step:
    stops and says why. The local controller's own escape (back up when stalled or boxed in)
    stays on.
 
+Background plans (``plan_in_background``, off by default, so runs and benchmarks are
+deterministic): a console driving in real time sets it, and a re-plan then runs on a worker
+thread, from a copy of the costmap, while the cycles go on following the previous path
+(holding still when there is none yet); the result is taken at the first step after it is
+ready. A plan (hybrid A* for a car takes about 100 ms) then never stalls the control loop.
+Turning it off, or a reset, settles or drops a pending plan.
+
 No path → the robot stops (never drives blind) and ``explain()["plan"]["reason"]`` says
 why; it tries again every ``no_path_retry_s``. On an unknown map (``grid``), before giving
 that answer it plans once more with the sensed cells very dear instead of lethal
@@ -32,8 +39,10 @@ map passed to :meth:`reset` plus the sensed obstacles (without a map it plans as
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import replace
 from typing import Literal
 
@@ -57,6 +66,31 @@ PlannerMode = Literal["grid", "map"]
 PLANNER_MODES: tuple[str, ...] = ("none", "grid", "map")
 
 XY = tuple[float, float]
+
+
+class _PlannerPool:
+    """The one worker thread that runs background plans (made on first use)."""
+
+    _lock = threading.Lock()
+    _pool: ThreadPoolExecutor | None = None
+
+    @classmethod
+    def get(cls) -> ThreadPoolExecutor:
+        with cls._lock:
+            if cls._pool is None:
+                cls._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
+            return cls._pool
+
+
+class _Planned:
+    """A finished plan, ready to be taken by :meth:`PlannedNavigator._apply`."""
+
+    __slots__ = ("optimistic", "plan_ms", "result")
+
+    def __init__(self, result: PlanResult, optimistic: bool, plan_ms: float) -> None:
+        self.result = result
+        self.optimistic = optimistic
+        self.plan_ms = plan_ms
 
 
 def local_controller(navigator: object) -> object:
@@ -103,6 +137,10 @@ class PlannedNavigator:
         self._map: Map | None = None
         self._static: tuple[Frame, BoolArray] | None = None
         self._static_cache: dict[tuple[int, tuple[int, int]], object] = {}
+        #: Re-plan on a worker thread (see the module docstring); off: in the step.
+        self.plan_in_background = False
+        self._pending: tuple[Future[_Planned], str, int] | None = None
+        self._generation = 0
         self.reset()
 
     # -- Navigator interface -------------------------------------------------------------
@@ -123,6 +161,8 @@ class PlannedNavigator:
         if not PlannedNavigator._warm:
             self._warm_up()
             PlannedNavigator._warm = True
+        self._generation += 1  # a plan still running was for the old run: drop it
+        self._pending = None
         self._goal: XY | None = None
         self._costmap: Costmap | None = None
         self._path: Path | None = None
@@ -225,6 +265,8 @@ class PlannedNavigator:
             frame, 0.5 * self.robot.width_m, p, static, sensed_lethal=static is None
         )
         self.layer.reset_frame(frame)
+        self._generation += 1  # a pending plan was for the old goal or frame
+        self._pending = None
         self._goal = goal
         self._path = None
         self.follower.set_path(())
@@ -233,70 +275,106 @@ class PlannedNavigator:
         self._best_time_s = obs.time_s
         self._recoveries_since_progress = 0
 
-    def _replan(self, obs: Observation, why: str) -> None:
+    def _replan(self, obs: Observation, why: str, *, fresh: bool = False) -> None:
+        """Plan now, or (in the background) hand the plan to the worker thread.
+
+        ``fresh``: the layers changed on purpose (a recovery cleared them), so a plan still
+        running, made from the old ones, is dropped rather than waited for."""
+        if self._pending is not None:
+            if not fresh:
+                return  # one plan at a time: the one running answers this need too
+            self._generation += 1
+            self._pending = None
+        compute = self._plan_job(obs)
+        self._planned_at_s = obs.time_s
+        if self.plan_in_background:
+            self._pending = (_PlannerPool.get().submit(compute), why, self._generation)
+        else:
+            self._apply(compute(), why, obs.time_s)
+
+    def _take_plan(self, obs: Observation) -> None:
+        """Take a background plan that has finished (or wait for it when plans are no
+        longer in the background)."""
+        if self._pending is None:
+            return
+        future, why, generation = self._pending
+        if not future.done() and self.plan_in_background:
+            return
+        self._pending = None
+        planned = future.result()  # a planner error raises here, in the step
+        if generation == self._generation:
+            self._apply(planned, why, obs.time_s)
+
+    def _plan_job(self, obs: Observation) -> Callable[[], _Planned]:
+        """The plan as a function of copies only (it may run on another thread)."""
         costmap = self._costmap
         assert costmap is not None and self._goal is not None
         t0 = time.perf_counter()
-        cost = costmap.build(self.layer.occupied(), self.layer.changed_bounds())
+        cost = costmap.build(self.layer.occupied(), self.layer.changed_bounds()).copy()
+        build_ms = (time.perf_counter() - t0) * 1e3
+        frame = costmap.frame
+        unknown_map = costmap.sensed_lethal and not costmap.static.any()
         pose, goal, p = obs.pose, self._goal, self.params
+        start_pose = (pose.x_m, pose.y_m, pose.heading_rad)
 
         def grid_path(on: FloatArray) -> PlanResult:
-            start = (pose.x_m, pose.y_m)
             weight = p.heuristic_weight
             return plan_path(
-                on, costmap.frame, start, goal, p.snap_m, p.smooth, heuristic_weight=weight
+                on, frame, start_pose[:2], goal, p.snap_m, p.smooth, heuristic_weight=weight
             )
 
-        result = self._car_path(cost, costmap, obs) if self._car_radius_m else None
-        if result is None:
-            result = grid_path(cost)
-        if result.path is None and costmap.sensed_lethal and not costmap.static.any():
-            # No free way on an unknown map: the sonars' smear may have closed a door.
-            # Plan once more with what they sensed as very dear instead of lethal: the
-            # least-blocked way, which the sensors revise as they see through it.
-            retry = grid_path(np.where(np.isfinite(cost), cost, p.sensed_penalty))
-            if retry.path is not None:
-                result = retry
-                self.optimistic_plans += 1
-        self._plan_ms = (time.perf_counter() - t0) * 1e3
-        self._planned_at_s = obs.time_s
+        def compute() -> _Planned:
+            t1 = time.perf_counter()
+            result = self._car_path(cost, frame, start_pose, goal) if self._car_radius_m else None
+            if result is None:
+                result = grid_path(cost)
+            optimistic = False
+            if result.path is None and unknown_map:
+                # No free way on an unknown map: the sonars' smear may have closed a door.
+                # Plan once more with what they sensed as very dear instead of lethal: the
+                # least-blocked way, which the sensors revise as they see through it.
+                retry = grid_path(np.where(np.isfinite(cost), cost, p.sensed_penalty))
+                if retry.path is not None:
+                    result, optimistic = retry, True
+            return _Planned(result, optimistic, build_ms + (time.perf_counter() - t1) * 1e3)
+
+        return compute
+
+    def _apply(self, planned: _Planned, why: str, time_s: float) -> None:
+        result = planned.result
+        self._plan_ms = planned.plan_ms
         self.replans += 1
         self.replan_why = why
+        if planned.optimistic:
+            self.optimistic_plans += 1
         if result.path is None:
             self.failures += 1
             self._path = None
             self.follower.set_path(())
             self.status = "no_path"
             self.reason = result.reason
-            self._no_path_at_s = obs.time_s
+            self._no_path_at_s = time_s
             return
         self._path = result.path
         self.follower.set_path(result.path.points_m)
         self.status = "following"
         self.reason = ""
 
-    def _car_path(self, cost: FloatArray, costmap: Costmap, obs: Observation) -> PlanResult | None:
+    def _car_path(
+        self, cost: FloatArray, frame: Frame, start: tuple[float, float, float], goal: XY
+    ) -> PlanResult | None:
         """A path the car can drive (hybrid A*, forward only: the local controller drives
         forward), or None when there is none and the grid path must do."""
-        assert self._goal is not None
-        pose = obs.pose
-        frame = costmap.frame
         found = plan_hybrid(
-            cost,
-            frame.origin_xy_m,
-            frame.cell_m,
-            (pose.x_m, pose.y_m, pose.heading_rad),
-            self._goal,
-            self._car_radius_m,
-            self._hybrid,
+            cost, frame.origin_xy_m, frame.cell_m, start, goal, self._car_radius_m, self._hybrid
         )
         if found is None:
             return None
         points = [(x, y) for x, y, _ in found.poses]
         # Hybrid A* stops within its goal tolerance (and at once when the car is already
         # there): the path ends at the goal itself, so the follower hands it over.
-        if math.dist(points[-1], self._goal) > 1e-6:
-            points.append(self._goal)
+        if math.dist(points[-1], goal) > 1e-6:
+            points.append(goal)
         length = sum(math.dist(points[k], points[k + 1]) for k in range(len(points) - 1))
         return PlanResult(Path(tuple(points), length, found.length_m))
 
@@ -339,6 +417,7 @@ class PlannedNavigator:
             self._setup(obs, goal)
             costmap = self._costmap
             assert costmap is not None
+        self._take_plan(obs)
         if not obs.in_control and self._path is not None:
             # Someone else drives (teleop, or stop while the clock runs): the layers keep up, but
             # no re-plan and no progress watch until the navigator's commands count again
@@ -456,4 +535,4 @@ class PlannedNavigator:
         self.layer.clear_disc(obs.pose.x_m, obs.pose.y_m, p.clear_radius_m)
         self._best_time_s = obs.time_s
         self._best_remaining_m = math.inf
-        self._replan(obs, "recovery: no progress")
+        self._replan(obs, "recovery: no progress", fresh=True)

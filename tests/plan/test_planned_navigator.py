@@ -150,3 +150,42 @@ def test_a_robot_outside_the_known_map_stops_and_is_told_why() -> None:
     state = nav.plan_state()
     assert state["status"] == "no_path" and "outside the map" in str(state["reason"])
     assert nav.costmap is not None and nav.costmap.builds <= 2  # no rebuild every step
+
+
+def test_a_background_plan_holds_the_robot_until_it_lands_and_then_is_the_same_plan() -> None:
+    """In the background the step hands the plan to the worker and returns at once: the
+    robot holds still (no plan yet), then follows the very path a plan in the step gives."""
+    world = two_door_room()
+    start, goal = world.starts[0], world.goals[0]
+
+    def first_path(background: bool) -> tuple[list[float], tuple[tuple[float, float], ...]]:
+        nav = make_planned(make_navigator("bbfh", P3AT), P3AT, "map")
+        nav.plan_in_background = background
+        sim = Simulator(world, P3AT, Pose2D(start.x_m, start.y_m, start.heading_rad))
+        nav.reset(world)
+        loop = ControlLoop(sim, nav, (goal.x_m, goal.y_m))
+        speeds = [loop.cycle().command.speed_mps]
+        while nav.path is None:
+            assert nav.status != "no_path", nav.plan_state()
+            speeds.append(loop.cycle().command.speed_mps)
+        return speeds, nav.path.points_m
+
+    held, background_path = first_path(background=True)
+    _, step_path = first_path(background=False)
+    assert held[0] == 0.0  # the step that asked for the plan did not drive blind
+    assert background_path == step_path
+
+
+def test_a_reset_drops_a_background_plan_made_for_the_old_run() -> None:
+    world = two_door_room()
+    start, goal = world.starts[0], world.goals[0]
+    nav = make_planned(make_navigator("bbfh", P3AT), P3AT, "map")
+    nav.plan_in_background = True
+    sim = Simulator(world, P3AT, Pose2D(start.x_m, start.y_m, start.heading_rad))
+    nav.reset(world)
+    ControlLoop(sim, nav, (goal.x_m, goal.y_m)).cycle()  # asks for a plan
+    nav.reset(world)
+    assert nav.path is None and nav.replans == 0
+    nav.plan_in_background = False  # the next step plans in the step: one plan, counted once
+    ControlLoop(sim, nav, (goal.x_m, goal.y_m)).cycle()
+    assert nav.replans == 1 and nav.path is not None
