@@ -13,7 +13,9 @@ Stop and e-stop need no lease: they set mode ``stop`` at once (e-stop also pause
 
 Threads: the control loop runs in a thread of its own, so its pace does not depend on how
 busy the event loop is (fifty viewers' sends, a map import); a slow cycle cannot delay the
-REST answers either. The session's lock (``lock``) is held for each cycle and by every
+REST answers either; a re-plan in real time runs on the planner's worker thread
+(``PlannedNavigator.plan_in_background``) while the cycles follow the previous plan. The
+session's lock (``lock``) is held for each cycle and by every
 method that changes the session or reads it whole (``state``, ``grid_frame``), so a cycle
 never sees half an edit and a viewer never half a cycle. REST handlers run on the event
 loop, one at a time; a new state wakes the websocket senders through the event loop.
@@ -31,6 +33,7 @@ import contextlib
 import functools
 import logging
 import math
+import sys
 import threading
 import time
 from collections import deque
@@ -153,6 +156,7 @@ class RobotSession:
         self.stamp_unix_s = time.time()
         self.trajectory: deque[tuple[float, float, float, float]] = deque(maxlen=_TRAJECTORY_POINTS)
         self._state_cache: tuple[int, dict[str, object]] | None = None
+        self._grid_cache: tuple[int, GridFrame | None] | None = None
         #: Held for each control cycle and by every change to the session (see the module
         #: docstring). Re-entrant: one change may call another (load_map resets).
         self.lock = threading.RLock()
@@ -493,6 +497,12 @@ class RobotSession:
         return Command.stop()
 
     def _cycle(self) -> Cycle:
+        if isinstance(self.navigator, PlannedNavigator):
+            # In real time a plan runs beside the loop, which keeps following the last one
+            # (a car's hybrid A* takes about 100 ms, a period); flat out and in single
+            # steps the plan is part of the step, as in a benchmark.
+            paced = self.speed_factor is not None and self.run_state == "running"
+            self.navigator.plan_in_background = self.hardware or paced
         t0 = time.perf_counter()
         cyc = self.loop.cycle(self._override())
         self.last_cycle = cyc
@@ -564,6 +574,8 @@ class RobotSession:
             return
         self._event_loop = asyncio.get_running_loop()
         self._event_loop_thread = threading.get_ident()
+        # A process-wide setting: this process serves one robot, whose loop comes first.
+        sys.setswitchinterval(self.settings.lock_switch_interval_s)
         self._closing.clear()
         self._thread = threading.Thread(target=self._control_thread, name="control-loop")
         self._thread.daemon = True  # a hung driver call must not keep the process alive
@@ -657,6 +669,14 @@ class RobotSession:
     # -- what clients see -------------------------------------------------------------------
     @_locked
     def grid_frame(self) -> GridFrame | None:
+        """The certainty grid as sent to viewers, cached per ``seq`` (read, never changed)."""
+        if self._grid_cache is not None and self._grid_cache[0] == self.seq:
+            return self._grid_cache[1]
+        frame = self._grid_frame()
+        self._grid_cache = (self.seq, frame)
+        return frame
+
+    def _grid_frame(self) -> GridFrame | None:
         grid = getattr(local_controller(self.navigator), "grid", None)
         cells = getattr(grid, "cells", None)
         params = getattr(grid, "params", None)

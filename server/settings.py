@@ -90,6 +90,10 @@ class Settings:
     control_period_s: float = 0.1
     # A cycle slower than this many control periods stops the robot (a component hung).
     cycle_overrun_factor: float = 10.0
+    # How long a thread may keep Python's interpreter lock while another waits for it
+    # (sys.setswitchinterval; Python's default is 5 ms). The control thread waking for its
+    # cycle waits at most this long behind the web threads: it bounds the loop's jitter.
+    lock_switch_interval_s: float = 0.0005
     ws_rate_hz: float = 20.0
     teleop_deadman_s: float = 0.5
     controller: str = "bbfh"
