@@ -4,6 +4,7 @@
                        [--subclass p3at-sh|p3at] [--sip-period-ms MS] [--watchdog-ms MS]
                        [--odometry-noise M_PER_M] [--loss P] [--corruption P] [--all-sonar]
                        [--amrisim] [--hub-tcp PORT | --hub-pty] [--seed N] [--duration S]
+                       [--report]
     nfnav emulate hub  [--tcp PORT | --pty] --map FILE|NAME [--start NAME|x,y,deg]
                        [--imu-rate HZ] [--rssi-rate HZ] [--seed N] [--duration S]
 
@@ -11,16 +12,29 @@ TCP listens on 127.0.0.1 only (default port 8101 for the robot, 8102 for the hub
 a free one). ``--pty`` creates a pseudo-terminal and prints its path, to be opened like a
 serial port. With ``--hub-*`` the robot also carries a sensor hub streaming the IMU and
 RSSI of the same simulated body. Each URL is printed on its own line (``p3at: URL``,
-``hub: URL``); the emulator runs until interrupted or for ``--duration`` seconds.
+``hub: URL``) once it is served; the emulator runs until interrupted (SIGINT or SIGTERM)
+or for ``--duration`` seconds, then closes its ports and pseudo-terminals.
+
+``--report`` (p3at): after a clean stop, once the servers are closed, print one more line,
+a JSON object with the simulator's ground truth, which the ARCOS link does not carry::
+
+    {"true_pose": {"x_m": X, "y_m": Y, "heading_rad": TH}, "collisions": N}
+
+``true_pose`` is the body's world pose (not odometry); ``collisions`` counts contact
+episodes with the map's obstacles since start (:attr:`core.sim.Simulator.collisions`).
+A test running the emulator in its own process reads it after stopping the child.
 Exit status: 0 after a clean stop, 1 if serving failed, 2 on bad input.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from cli.args import UsageError, resolve_map, resolve_start
@@ -59,6 +73,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     with_hub = robot.add_mutually_exclusive_group()
     with_hub.add_argument("--hub-tcp", type=int, help="also serve a hub on this TCP port")
     with_hub.add_argument("--hub-pty", action="store_true", help="also serve a hub on a pty")
+    robot.add_argument(
+        "--report",
+        action="store_true",
+        help="after a clean stop (Ctrl-C, SIGTERM, --duration) print one JSON line: the "
+        'simulator\'s true pose and collision count, {"true_pose": {"x_m", "y_m", '
+        '"heading_rad"}, "collisions"}',
+    )
     hub.add_argument("--imu-rate", type=float, default=50.0, help="IMU rate at boot, Hz")
     hub.add_argument("--rssi-rate", type=float, default=2.0, help="RSSI rate at boot, Hz")
     p.set_defaults(func=_emulate)
@@ -85,19 +106,56 @@ def _emulate(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"nfnav: error: cannot serve: {exc}", file=sys.stderr)
         return 1
+    stop = threading.Event()
+    restore = _stop_on_sigterm(stop)
+    try:
+        _serve(servers, args.duration, stop)
+        if getattr(args, "report", False):
+            print(json.dumps(_report(servers[0][1])), flush=True)
+    finally:
+        restore()
+    return 0
+
+
+def _serve(servers: Servers, duration_s: float | None, stop: threading.Event) -> None:
+    """Serve until ``stop`` is set, Ctrl-C or ``duration_s``; the servers are closed after."""
     try:
         for label, srv in servers:
             srv.start()
             print(f"{label}: {srv.url}", flush=True)
-        deadline = None if args.duration is None else time.monotonic() + args.duration
+        deadline = None if duration_s is None else time.monotonic() + duration_s
         while deadline is None or time.monotonic() < deadline:
-            time.sleep(0.05)
+            if stop.wait(0.05):
+                break
     except KeyboardInterrupt:
         pass
     finally:
         for _, srv in servers:
             srv.close()
-    return 0
+
+
+def _stop_on_sigterm(stop: threading.Event) -> Callable[[], None]:
+    """SIGTERM stops the emulator as Ctrl-C does (servers closed, report printed); returns
+    what puts the previous handler back. Signals can only be handled on the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = signal.signal(signal.SIGTERM, lambda _signum, _frame: stop.set())
+
+    def restore() -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+
+    return restore
+
+
+def _report(srv: DeviceServer[Any]) -> dict[str, object]:
+    """The robot's ground truth from its simulator (``--report``)."""
+    with srv.lock:
+        pose = srv.device.true_pose
+        collisions = srv.device.simulator.collisions
+    return {
+        "true_pose": {"x_m": pose.x_m, "y_m": pose.y_m, "heading_rad": pose.heading_rad},
+        "collisions": collisions,
+    }
 
 
 def _build(args: argparse.Namespace, world_map: Map, start: StartPose) -> Servers:
