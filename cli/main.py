@@ -8,6 +8,7 @@
     nfnav orient-bench attitude filters on BROAD data, or the static yaw test
     nfnav emulate      a simulated P3-AT or sensor hub over its real protocol
     nfnav calibrate    the sensor hub's magnetometer hard iron
+    nfnav export       a recording (run --record) as CSV files and plots
 
 Each command's usage is in its module's docstring (:mod:`cli.commands`). Exit status: 0 on
 success (for ``run``: the goal was reached), 1 when a run failed, 2 on bad input (with a
@@ -29,6 +30,7 @@ from cli.commands import (
     bench_server,
     calibrate,
     emulate,
+    export,
     loc_bench,
     orient_bench,
     run,
@@ -38,7 +40,17 @@ from cli.commands import (
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: The command modules, in the order ``nfnav --help`` lists them.
-COMMANDS = (run, bench, serve, bench_server, loc_bench, orient_bench, emulate, calibrate)
+COMMANDS = (
+    run,
+    bench,
+    serve,
+    bench_server,
+    loc_bench,
+    orient_bench,
+    emulate,
+    calibrate,
+    export,
+)
 
 _COORDINATE_FLAGS = ("--start", "--goal")
 

@@ -4,8 +4,11 @@
               [--controller bbfh] [--noise none|thesis|SPEC] [--seed N] [--max-time S]
               [--plot PNG] [--json] [--size WxH | --resolution M] [--pose truth|estimate]
               [--planner none|grid|map] [--beam-model cone|histogram]
-              [--sensors sonar|laser|sonar+laser]
+              [--sensors sonar|laser|sonar+laser] [--record FILE.mcap]
     nfnav run --backend p3at --port URL [--hub URL [--hard-iron X,Y,Z]] --map FILE ...
+
+``--record FILE.mcap`` writes the whole run to an MCAP file (:mod:`core.record`; read it
+with ``nfnav export`` or open it in Foxglove); an existing file is replaced.
 
 Exit status: 0 when the goal was reached, 1 when it was not (or the robot could not be
 reached), 2 on bad input (with a message on stderr saying what to change).
@@ -38,6 +41,9 @@ from core.robots import robot_names
 
 if TYPE_CHECKING:
     from core.bench.episode import EpisodeResult
+    from core.maps import Goal, Map, StartPose
+    from core.record import Recorder
+    from core.robots import RobotSpec
 
 __all__ = ["register"]
 
@@ -99,11 +105,21 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="the planner's sonar model: cone (log-odds over the whole cone; default) or "
         "histogram (the thesis's axis-only grid)",
     )
+    run.add_argument(
+        "--record",
+        metavar="FILE.mcap",
+        help="record the run (poses, sonar, grid, plan, commands, explain, events) to an "
+        "MCAP file; nfnav export turns it into CSV and plots, Foxglove opens it",
+    )
     run.set_defaults(func=cmd_run)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    if args.record is not None and not str(args.record).endswith(".mcap"):
+        raise UsageError(f"--record {args.record}: give a file name ending in .mcap")
     if args.backend == "p3at":
+        if args.record is not None:
+            raise UsageError("--record records simulator runs for now; drop it with --backend p3at")
         return _run_on_p3at(args)
     if args.backend != "sim":
         raise UsageError(f"--backend {args.backend!r}: choose sim or p3at")
@@ -140,28 +156,101 @@ def cmd_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     ep_cfg = EpisodeConfig(max_time_s=args.max_time, record=args.plot is not None)
-    res = run_episode(
-        world_map,
-        robot,
-        start,
-        goal,
-        nav,
-        sim_cfg,
-        ep_cfg,
-        noise_label=args.noise,
-        pose_source=pose,
-    )
+    recorder = _open_recorder(args, world_map, robot, start, goal, pose) if args.record else None
+    try:
+        observer = None
+        if recorder is not None:
+            from core.record import EpisodeRecorder
+
+            observer = EpisodeRecorder(recorder)
+        res = run_episode(
+            world_map,
+            robot,
+            start,
+            goal,
+            nav,
+            sim_cfg,
+            ep_cfg,
+            noise_label=args.noise,
+            pose_source=pose,
+            observer=observer,
+        )
+        if recorder is not None:
+            recorder.write_metadata("nfnav.result", res.to_json())
+    finally:
+        if recorder is not None:
+            recorder.close()
+    recording = _recording_summary(recorder) if recorder is not None else None
     if args.plot:
         from core.bench.plot import plot_episodes
 
         plot_episodes(world_map, start, goal, [res], args.plot)
     if args.json:
-        print(json.dumps(res.to_json()))
+        out = res.to_json()
+        if recording is not None:
+            out["recording"] = recording
+        print(json.dumps(out))
     else:
         _print_run(res)
         if args.plot:
             print(f"plot: {args.plot}")
+        if recording is not None:
+            us = recording["write_cycle_us"]
+            assert isinstance(us, dict)
+            print(
+                f"recording: {recording['path']} ({recording['bytes']} bytes, "
+                f"{recording['messages']} messages, {us['median']:.0f} us per cycle median)"
+            )
     return 0 if res.success else 1
+
+
+def _open_recorder(
+    args: argparse.Namespace,
+    world_map: Map,
+    robot: RobotSpec,
+    start: StartPose,
+    goal: Goal,
+    pose: str,
+) -> Recorder:
+    from core.record import Recorder, RecordingError, RecordParams
+
+    meta: dict[str, object] = {
+        "command": "run",
+        "map": world_map.name,
+        "map_source": str(args.map),
+        "controller": args.controller,
+        "planner": args.planner,
+        "beam_model": args.beam_model,
+        "sensors": args.sensors,
+        "noise": args.noise,
+        "seed": args.seed,
+        "pose": pose,
+        "start": {"name": start.name, "x_m": start.x_m, "y_m": start.y_m,
+                  "heading_rad": start.heading_rad},
+        "goal": {"name": goal.name, "x_m": goal.x_m, "y_m": goal.y_m},
+        "max_time_s": args.max_time,
+    }  # fmt: skip
+    try:
+        recorder = Recorder(
+            args.record, robot=robot, meta=meta, params=RecordParams(overwrite=True)
+        )
+    except RecordingError as exc:
+        raise UsageError(f"--record: {exc}") from None
+    recorder.write_map(world_map)
+    return recorder
+
+
+def _recording_summary(recorder: Recorder) -> dict[str, object]:
+    stats = recorder.stats()
+    return {
+        "path": str(recorder.path),
+        "bytes": recorder.path.stat().st_size,
+        "messages": stats.messages,
+        "write_cycle_us": {
+            "median": round(stats.write_us_percentile(50), 1),
+            "p99": round(stats.write_us_percentile(99), 1),
+        },
+    }
 
 
 def _run_on_p3at(args: argparse.Namespace) -> int:

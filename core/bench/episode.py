@@ -32,17 +32,22 @@ Metrics (JSON keys of ``nfnav run --json``):
 ``end_within_m`` and ``end_on_collision`` (for protocols such as BARN's) end the episode as
 soon as the true distance to the goal is within that radius (a success, whatever the
 navigator thinks) or at the first contact.
+
+An ``observer`` (:class:`CycleObserver`, e.g. :class:`core.record.EpisodeRecorder`) sees the
+loop at the start, every cycle before its command is sent, and the reason the episode ended
+(``goal reached``, ``within radius``, ``collision``, ``time limit``); it only reads, so
+results are the same with or without one.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
-from core.loop import ControlLoop, make_onboard_localisation
+from core.loop import ControlLoop, Cycle, make_onboard_localisation
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
 from core.robots import RobotSpec
@@ -51,6 +56,17 @@ from core.types import Command, FloatArray, Pose2D, wrap_angle
 
 PoseSource = Literal["truth", "estimate"]
 POSE_SOURCES: tuple[PoseSource, ...] = ("truth", "estimate")
+
+
+class CycleObserver(Protocol):
+    """Watches an episode (a recorder); must not change the loop, the simulator or the
+    navigator."""
+
+    def on_start(self, loop: ControlLoop) -> None: ...
+
+    def on_cycle(self, loop: ControlLoop, cycle: Cycle) -> None: ...
+
+    def on_end(self, loop: ControlLoop, reason: str) -> None: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -192,6 +208,7 @@ def run_episode(
     config: EpisodeConfig | None = None,
     noise_label: str = "none",
     pose_source: PoseSource = "truth",
+    observer: CycleObserver | None = None,
 ) -> EpisodeResult:
     """Run until the navigator reports the goal or ``max_time_s``; see the module docstring.
 
@@ -225,15 +242,21 @@ def run_episode(
     every = cfg.clearance_every
     min_clear = sim.clearance_m() if every > 0 else math.inf
     ended_within = False
+    end_reason = "time limit"
+    if observer is not None:
+        observer.on_start(loop)
     for _ in range(math.ceil(cfg.max_time_s / cfg.control_period_s)):
         # A cycle that finds the goal reached sends nothing: the episode ends there.
         cycle = loop.cycle(act=False)
+        if observer is not None:
+            observer.on_cycle(loop, cycle)
         step_times.append(cycle.step_time_us)
         seen, true = cycle.observation.pose, cycle.true_pose
         sq_pos += (seen.x_m - true.x_m) ** 2 + (seen.y_m - true.y_m) ** 2
         sq_heading += wrap_angle(seen.heading_rad - true.heading_rad) ** 2
         n_cycles += 1
         if cycle.goal_reached:
+            end_reason = "goal reached"
             break
         command = cycle.command
         loop.act(command)
@@ -263,12 +286,16 @@ def run_episode(
             if cfg.record_explain:
                 trace.mode.append(str(navigator.explain().get("mode", "")))
         if cfg.end_on_collision and sim.collisions > 0:
+            end_reason = "collision"
             break
         if cfg.end_within_m is not None and (
             pose.distance_to(goal.x_m, goal.y_m) <= cfg.end_within_m
         ):
             ended_within = True
+            end_reason = "within radius"
             break
+    if observer is not None:
+        observer.on_end(loop, end_reason)
     final = sim.pose.distance_to(goal.x_m, goal.y_m)
     times: FloatArray = np.asarray(step_times) if step_times else np.zeros(1)
     explain = navigator.explain()
