@@ -6,7 +6,9 @@ run-loop task with the app's lifespan.
 Every error (those of :mod:`server.errors`, FastAPI's validation errors, unknown paths,
 oversized bodies) becomes ``{"type": "error", "detail": ...}`` with its status code
 (:mod:`server.api.responses`); the protections of :mod:`server.api.security` (security
-headers, body limit, CORS only when origins are configured) wrap the app.
+headers, Host check, body limit, CORS only when origins are configured, the 500 of an
+unhandled exception) wrap the app. At start, temporary files that interrupted saves left in
+the maps and data folders are removed.
 With ``settings.viser`` the 3D view (:mod:`server.viser_view`) runs for the app's lifetime
 too. The built web client (``server/web_dist``, built from ``web/``), when
 present, is served at ``/``.
@@ -14,6 +16,7 @@ present, is served at ``/``.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from importlib import resources
@@ -23,11 +26,12 @@ from typing import Any
 from fastapi import FastAPI
 
 import server
+from core.atomic import remove_stray_temp_files
 from core.bench.runner import default_maps_dir
 from core.drivers.backend import P3ATRobot
 from core.maps import Map, MapFormatError, load_map
 from core.robots import load_robot, robot_names
-from server.api.responses import install_error_handlers
+from server.api.responses import errors, install_error_handlers
 from server.api.routes import lease, maps, mode, params, run, state, tuning, world
 from server.api.security import RateLimiter, install_security
 from server.maps_store import MapStore
@@ -45,6 +49,8 @@ __all__ = [
     "default_web_dir",
     "resolve_map_spec",
 ]
+
+_log = logging.getLogger(__name__)
 
 
 def default_web_dir() -> Path:
@@ -78,11 +84,30 @@ def connect_hardware(settings: Settings) -> P3ATRobot | None:
     return P3ATRobot.connect(settings.robot_url, hub_url=settings.hub_url)
 
 
+def _remove_stray_temp_files(settings: Settings) -> None:
+    """Delete what writers killed mid-save left in the maps and data folders (temporary
+    files of :mod:`core.atomic` older than ``settings.stray_temp_min_age_s``), one INFO line
+    per folder with the count."""
+    for label, folder in (("maps", settings.maps_dir), ("data", settings.data_dir)):
+        if folder is None:
+            continue
+        removed = remove_stray_temp_files(folder, min_age_s=settings.stray_temp_min_age_s)
+        _log.info(
+            "%s folder %s: removed %d stray temporary file(s) of interrupted saves",
+            label,
+            folder,
+            len(removed),
+        )
+
+
 def _add_routes(app: FastAPI) -> None:
+    # The Host check (400) and the body limit (413: a bodyless route too, when a client sends
+    # a body anyway) answer on every route before it runs, so every operation declares them.
+    everywhere = errors(400, 413)
     for module in (run, mode, world, maps, params, tuning, state, lease):
-        app.include_router(module.router)
+        app.include_router(module.router, responses=everywhere)
     app.include_router(ws_router)
-    app.include_router(view3d_router)
+    app.include_router(view3d_router, responses=everywhere)
 
 
 def build_openapi() -> dict[str, Any]:
@@ -104,6 +129,7 @@ def create_app(settings: Settings) -> FastAPI:
             f"robot {robot_name!r}: the p3at backend drives a P3-AT (leave --robot out or give "
             "--robot p3at)"
         )
+    _remove_stray_temp_files(settings)
     hardware = connect_hardware(settings)
     try:
         session = RobotSession(settings, world_map, load_robot(robot_name), hardware)

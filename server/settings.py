@@ -15,12 +15,19 @@ localiser) with ``hard_iron_ut`` (the magnetometer's hard-iron offset, body FRD,
 
 ``viser`` (off unless asked; ``nfnav serve`` asks) runs the 3D view on loopback at
 ``viser_port`` (8080, or the next free port; 0 for any free port).
+
+``allowed_hosts``: the names a request's ``Host`` header may carry (any port), against DNS
+rebinding (docs/security.md). Unset, a loopback ``host`` allows the loopback names only
+(:data:`LOOPBACK_HOST_NAMES`) and any other ``host`` allows every name (``*``: a LAN console
+is reached by address or by name); listed, the loopback names, the bound address and the
+listed ones.
 """
 
 from __future__ import annotations
 
 import ipaddress
 import math
+import re
 import secrets
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -31,15 +38,21 @@ from core.plan.navigator import PLANNER_MODES
 from core.sim.config import SensorSet
 
 __all__ = [
+    "LOOPBACK_HOST_NAMES",
     "Settings",
     "SettingsError",
     "is_loopback",
     "load_settings",
+    "normalise_host",
     "parse_speed",
     "parse_vector",
 ]
 
 _LOOPBACK_NAMES = frozenset({"localhost", "testclient", "testserver"})
+
+LOOPBACK_HOST_NAMES = ("localhost", "127.0.0.1", "::1")
+"""The ``Host`` names of this machine's own loopback, always allowed (IPv6 without brackets:
+the Host check compares names so)."""
 
 
 class SettingsError(ValueError):
@@ -119,6 +132,12 @@ class Settings:
     lease_rate_per_s: float = 1.0
     lease_burst: int = 10
     cors_origins: tuple[str, ...] = ()
+    # The Host names requests may carry (lower case, IPv6 without brackets; "*": any);
+    # load_settings fills it from the bind address unless NFNAV_ALLOWED_HOSTS lists them.
+    allowed_hosts: tuple[str, ...] = LOOPBACK_HOST_NAMES
+    # At start, temporary files of core.atomic in the maps and data folders older than this
+    # are a killed writer's leftovers and are removed (a younger one may be in use).
+    stray_temp_min_age_s: float = 60.0
 
     @property
     def speed_label(self) -> str:
@@ -221,6 +240,7 @@ def load_settings(
         raise SettingsError(f"ws_rate_hz {ws_rate}: choose between 0.5 and 200 Hz")
     return Settings(
         **_limit_settings(flags, env),
+        allowed_hosts=_allowed_hosts(_pick(flags, env, "allowed_hosts"), host),
         host=host,
         port=port,
         map_spec=str(_pick(flags, env, "map") or "cluttered"),
@@ -297,6 +317,54 @@ def _origins(value: object | None) -> tuple[str, ...]:
             )
         out.append(part)
     return tuple(out)
+
+
+def _allowed_hosts(value: object | None, bind_host: str) -> tuple[str, ...]:
+    """``allowed_hosts``: comma-separated host names or addresses, without scheme or port
+    (``*`` allows any); unset, from the bind address (see the module docstring)."""
+    if value is None or value == "":
+        return LOOPBACK_HOST_NAMES if is_loopback(bind_host) else ("*",)
+    parts = value if isinstance(value, list | tuple) else str(value).split(",")
+    out = list(LOOPBACK_HOST_NAMES)
+    bound = normalise_host(bind_host)
+    if bound is not None and bound not in ("0.0.0.0", "::") and bound not in out:
+        out.append(bound)  # the address the console listens on is its name too
+    for part in (str(p).strip() for p in parts):
+        if not part:
+            continue
+        name = normalise_host(part)
+        if name is None:
+            raise SettingsError(
+                f"allowed_hosts {part!r}: give host names or addresses without scheme, path "
+                "or port, comma-separated, e.g. robot.lan,192.168.1.20 (any port is allowed)"
+            )
+        if name not in out:
+            out.append(name)
+    return tuple(out)
+
+
+_HOST_NAME = re.compile(r"[a-z0-9_](?:[a-z0-9_.-]*[a-z0-9_])?")
+
+
+def normalise_host(text: str) -> str | None:
+    """A ``Host`` name as the check compares it: lower case, without a trailing dot, IPv6
+    without brackets; ``*`` stays. ``None`` when ``text`` is not a bare host name or address
+    (a port, a scheme, a path, spaces...)."""
+    name = text.strip()
+    if not name.isascii():  # names travel as ASCII (IDNA); and lower() maps some letters to it
+        return None
+    name = name.lower()
+    if name == "*":
+        return name
+    if name.startswith("[") and name.endswith("]"):
+        name = name[1:-1]
+    if ":" in name:
+        try:
+            return str(ipaddress.IPv6Address(name))
+        except ValueError:
+            return None
+    name = name.removesuffix(".")
+    return name if _HOST_NAME.fullmatch(name) else None
 
 
 class _Limits(TypedDict):

@@ -4,6 +4,7 @@
                 [--speed 1|k|max] [--maps-dir DIR] [--seed N] [--noise SPEC]
                 [--viser-port P | --no-3d] [--data-dir DIR] [--max-upload-mb 20]
                 [--lease-burst 10] [--lease-rate-per-s 1] [--cors-origins URL,...]
+                [--allowed-hosts NAME,...]
     nfnav serve --backend p3at --port URL [--hub URL] [--hard-iron X,Y,Z]
                 [--http-port 8000] [--map FILE|NAME] ...
 
@@ -18,8 +19,8 @@ Every flag has an ``NFNAV_*`` environment twin (``NFNAV_PORT``, ``NFNAV_TOKEN``,
 flag wins. Without a token one is generated and printed; a non-loopback ``--host`` needs
 an explicit token. The 3D view (viser) runs on loopback at ``--viser-port`` (8080 or the
 next free port; 0: any free port) unless ``--no-3d`` (or ``NFNAV_VISER=off``); browsers
-reach it through the console at ``/view3d/``. The limits (upload size, lease rate, CORS)
-and what they protect are in docs/security.md.
+reach it through the console at ``/view3d/``. The limits (upload size, lease rate, CORS,
+the host names requests may carry) and what they protect are in docs/security.md.
 """
 
 from __future__ import annotations
@@ -106,6 +107,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         dest="cors_origins",
         help="comma-separated origins allowed to call the API from a browser (default none)",
     )
+    p.add_argument(
+        "--allowed-hosts",
+        dest="allowed_hosts",
+        help="comma-separated host names the console answers to, besides the loopback names "
+        "and the bound address (default: only the loopback names on a loopback --host, any "
+        "name otherwise)",
+    )
     p.set_defaults(func=_serve)
 
 
@@ -138,6 +146,7 @@ def _serve(args: argparse.Namespace) -> int:
             "lease_burst",
             "lease_rate_per_s",
             "cors_origins",
+            "allowed_hosts",
         )
     }
     flags["viser"] = "off" if args.no_3d else None

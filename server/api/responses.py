@@ -4,7 +4,9 @@ Every error is :class:`~server.schemas.ErrorOut`, ``{"type": "error", "detail": 
 whose ``detail`` says what to change. That covers the server's own exceptions
 (:mod:`server.errors`), FastAPI's request validation (422: the detail names each field
 and what is wrong with it, in words), unknown paths and methods (404/405), an unreadable
-body (400) and an oversized one (413). :func:`errors` builds the ``responses=`` of a route
+body or a Host header that is not the console's (400), an oversized body (413, on any
+route) and, from :mod:`server.api.security`, an unhandled exception (500, never declared:
+it is a bug). :func:`errors` builds the ``responses=`` of a route
 or router so that the OpenAPI lists exactly those answers; a route with parameters
 declares 422 itself, so FastAPI never adds its own list-shaped ``HTTPValidationError``.
 """
@@ -32,7 +34,11 @@ __all__ = [
 ]
 
 ERROR_DESCRIPTIONS: dict[int, str] = {
-    400: "The body could not be read: send a JSON document encoded as UTF-8.",
+    400: (
+        "The body could not be read (send a JSON document encoded as UTF-8), or the Host "
+        "header is not a name of this console (the detail says which, and the flag that "
+        "allows it)."
+    ),
     401: (
         "The token is missing or wrong: send 'Authorization: Bearer T' with the token printed "
         "by 'nfnav serve' (viewing needs it only from another machine)."
@@ -44,7 +50,8 @@ ERROR_DESCRIPTIONS: dict[int, str] = {
     ),
     413: (
         "The request body is larger than the server's limit (NFNAV_MAX_UPLOAD_MB): send a "
-        "smaller file or raise the limit."
+        "smaller file or raise the limit. Any request that sends a body can get it, on any "
+        "route."
     ),
     422: (
         "The request does not match the schema, or its values are unusable: the detail names "

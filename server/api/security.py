@@ -3,19 +3,26 @@
 - :func:`token_matches`: the token check, in constant time (``hmac.compare_digest`` on
   SHA-256 digests, so neither the content nor the length of the token leaks through
   timing); an empty expected token matches nothing.
+- :class:`HostCheck`: 400 for a request (HTTP, or a websocket's handshake) whose ``Host``
+  header is not one of ``Settings.allowed_hosts`` (any port): a web page on another site
+  whose name it rebinds to 127.0.0.1 (DNS rebinding) would otherwise read what a loopback
+  viewer reads without the token.
 - :class:`SecurityHeaders`: ``X-Content-Type-Options: nosniff``, ``Referrer-Policy:
   no-referrer``, ``X-Frame-Options: SAMEORIGIN`` and a Content-Security-Policy on every
-  HTTP answer. The console's policy allows only its own scripts and styles, its own
-  websocket and frames of its own origin (the 3D view at ``/view3d/``); the API docs
-  (``/docs``, ``/redoc``) load Swagger UI / ReDoc from their CDN with an inline starter
-  script, and viser's client at ``/view3d/`` is one inline script with WebAssembly, so
-  those two get policies that allow what they need and still forbid framing elsewhere.
+  HTTP answer (:func:`security_headers`; a refused websocket handshake's too). The
+  console's policy allows only its own scripts and styles, its own websocket and frames of
+  its own origin (the 3D view at ``/view3d/``); the API docs (``/docs``, ``/redoc``) load
+  Swagger UI / ReDoc from their CDN with an inline starter script, and viser's client at
+  ``/view3d/`` is one inline script with WebAssembly, so those two get policies that allow
+  what they need and still forbid framing elsewhere.
 - :class:`BodyLimit`: a request body over ``Settings.max_upload_mb`` gets 413 before it is
   read: at once when its ``Content-Length`` says so, or as soon as a streamed (chunked)
   body passes the limit, so at most the limit is ever held in memory.
 - :class:`RateLimiter`: a token bucket per client address (the lease endpoints use it).
-- :func:`install_security`: the middleware above, and CORS only when
-  ``Settings.cors_origins`` lists origins (closed by default: no CORS headers at all).
+- :func:`install_security`: the middleware above, CORS only when ``Settings.cors_origins``
+  lists origins (closed by default: no CORS headers at all), and the answer to an
+  unhandled exception: a 500 in the one error shape, with the security headers (Starlette
+  answers it outside every middleware) and without the traceback, which goes to the log.
 - :func:`presented_token`: where a request's token is read from, in order: the
   ``Authorization: Bearer T`` header (scripts, the Python client), the :data:`TOKEN_COOKIE`
   cookie (the browser console: ``/?token=T`` sets it and redirects to ``/``, so the token
@@ -28,17 +35,17 @@ from __future__ import annotations
 import hashlib
 import hmac
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
-from fastapi import FastAPI, Response
+from fastapi import FastAPI, Request, Response
 from fastapi.middleware.cors import CORSMiddleware
 from starlette.datastructures import Headers, MutableHeaders
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from server.api.responses import error_response
-from server.settings import Settings, is_loopback
+from server.settings import Settings, is_loopback, normalise_host
 
 __all__ = [
     "CONSOLE_CSP",
@@ -46,13 +53,16 @@ __all__ = [
     "TOKEN_COOKIE",
     "VIEW3D_CSP",
     "BodyLimit",
+    "HostCheck",
     "PayloadTooLarge",
     "RateLimiter",
     "SecurityHeaders",
+    "host_name",
     "install_security",
     "max_upload_bytes",
     "may_watch",
     "presented_token",
+    "security_headers",
     "set_token_cookie",
     "token_matches",
 ]
@@ -69,7 +79,8 @@ def set_token_cookie(response: Response, token: str) -> None:
 
 def may_watch(host: str | None, token: str | None, settings: Settings) -> bool:
     """The viewing rule of REST, ``/ws`` and ``/view3d``: loopback clients always, others
-    with the token."""
+    with the token. (A loopback client is a page of this machine's browser too: the
+    :class:`HostCheck` keeps other sites' pages out.)"""
     return is_loopback(host) or token_matches(token, settings.token)
 
 
@@ -121,28 +132,119 @@ def _csp_for(path: str) -> str:
     return CONSOLE_CSP
 
 
+def security_headers(path: str) -> dict[str, str]:
+    """The headers every answer to ``path`` carries."""
+    return {
+        "X-Content-Type-Options": "nosniff",
+        "Referrer-Policy": "no-referrer",
+        "X-Frame-Options": "SAMEORIGIN",
+        "Content-Security-Policy": _csp_for(path),
+    }
+
+
+# The start of an HTTP answer, and of one refusing a websocket handshake.
+_ANSWER_STARTS = frozenset({"http.response.start", "websocket.http.response.start"})
+
+
 class SecurityHeaders:
-    """Adds the security headers to every HTTP answer (an answer's own values win)."""
+    """Adds the security headers to every HTTP answer, and to the HTTP answer refusing a
+    websocket handshake (an answer's own values win)."""
 
     def __init__(self, app: ASGIApp) -> None:
         self.app = app
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
+        if scope["type"] not in ("http", "websocket"):
             await self.app(scope, receive, send)
             return
-        csp = _csp_for(str(scope.get("path", "")))
+        wanted = security_headers(str(scope.get("path", "")))
 
         async def send_with_headers(message: Message) -> None:
-            if message["type"] == "http.response.start":
+            if message["type"] in _ANSWER_STARTS:
                 headers = MutableHeaders(scope=message)
-                headers.setdefault("X-Content-Type-Options", "nosniff")
-                headers.setdefault("Referrer-Policy", "no-referrer")
-                headers.setdefault("X-Frame-Options", "SAMEORIGIN")
-                headers.setdefault("Content-Security-Policy", csp)
+                for name, value in wanted.items():
+                    headers.setdefault(name, value)
             await send(message)
 
         await self.app(scope, receive, send_with_headers)
+
+
+def host_name(header: str | None) -> str | None:
+    """The name in a ``Host`` header, as :func:`server.settings.normalise_host` writes it
+    (lower case, IPv6 without brackets), the port dropped; ``None`` when the header is
+    missing or malformed."""
+    if header is None:
+        return None
+    text = header.strip()
+    if text.startswith("["):
+        end = text.find("]")
+        if end < 0:
+            return None
+        name, rest = text[: end + 1], text[end + 1 :]
+    else:
+        name, colon, port = text.partition(":")
+        rest = colon + port
+    if rest and not (rest[:1] == ":" and rest[1:].isdigit() and rest[1:].isascii()):
+        return None
+    found = normalise_host(name)
+    return None if found == "*" else found
+
+
+# Starlette's TestClient, and schemathesis' in-process client built like it, call the app
+# from the pseudo address "testclient" with "Host: testserver". No request from the network
+# has that client address (the server fills in a real one), so accepting the pair opens
+# nothing to a browser.
+_IN_PROCESS_CLIENT = ("testclient", "testserver")
+
+
+class HostCheck:
+    """400 for an HTTP request or websocket handshake whose ``Host`` is not an allowed name
+    (``allowed`` as in ``Settings.allowed_hosts``; ``*`` allows any)."""
+
+    def __init__(self, app: ASGIApp, allowed: Iterable[str]) -> None:
+        self.app = app
+        self.allowed = tuple(allowed)
+        self.any = "*" in self.allowed
+
+    def _refusal(self, header: str | None, name: str | None) -> str:
+        names = ", ".join(self.allowed)
+        if header is None:
+            return (
+                "the request has no Host header: send the name you reach the console by, "
+                f"e.g. 'Host: 127.0.0.1:8000' (allowed: {names})"
+            )
+        if name is None:
+            shown = header if len(header) <= 80 else header[:77] + "..."
+            return (
+                f"the Host header {shown!r} is not a host name with an optional port: send "
+                f"the name you reach the console by (allowed: {names})"
+            )
+        return (
+            f"host {name!r} is not a name of this console (allowed: {names}); a page of "
+            "another site must not reach it by rebinding its name to this machine. If you "
+            f"reach the console by {name!r}, start it with --allowed-hosts {name} (or "
+            "NFNAV_ALLOWED_HOSTS)"
+        )
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if self.any or scope["type"] not in ("http", "websocket"):
+            await self.app(scope, receive, send)
+            return
+        header = Headers(scope=scope).get("host")
+        name = host_name(header)
+        client = scope.get("client") or ("", 0)
+        if name in self.allowed or (str(client[0]), name) == _IN_PROCESS_CLIENT:
+            await self.app(scope, receive, send)
+            return
+        detail = self._refusal(header, name)
+        if scope["type"] == "websocket" and "websocket.http.response" not in scope.get(
+            "extensions", {}
+        ):
+            # A server that cannot answer a handshake with HTTP: close it (403 on the wire).
+            await receive()
+            await send({"type": "websocket.close", "code": 1008, "reason": "host not allowed"})
+            return
+        await error_response(400, detail)(scope, receive, send)
 
 
 def max_upload_bytes(settings: Settings) -> int:
@@ -278,8 +380,12 @@ class RateLimiter:
 
 
 def install_security(app: FastAPI, settings: Settings) -> None:
-    """Body limit, CORS (only with ``settings.cors_origins``), then the security headers
-    outermost, so that every answer (413s and CORS preflights included) carries them."""
+    """The protections, on any app: from the inside out the body limit, CORS (only with
+    ``settings.cors_origins``), the Host check, then the security headers outermost, so that
+    every answer (400s of the Host check, 413s and CORS preflights included) carries them;
+    and the answer to an unhandled exception, which Starlette gives outside all of these
+    (:func:`_server_error`)."""
+    app.add_exception_handler(Exception, _server_error)
     app.add_middleware(BodyLimit, max_bytes=max_upload_bytes(settings))
     if settings.cors_origins:
         app.add_middleware(
@@ -297,4 +403,19 @@ def install_security(app: FastAPI, settings: Settings) -> None:
             ],
             allow_credentials=False,
         )
+    app.add_middleware(HostCheck, allowed=settings.allowed_hosts)
     app.add_middleware(SecurityHeaders)
+
+
+async def _server_error(request: Request, _exc: Exception) -> Response:
+    """The 500 of an exception no handler took: the one error shape and the security headers
+    (this answer leaves through Starlette's outermost layer, past every middleware). The
+    traceback is not in it: Starlette raises the exception on to the server, which logs it."""
+    path = request.url.path
+    shown = path if len(path) <= 80 else path[:77] + "..."
+    return error_response(
+        500,
+        f"the server failed while answering {request.method} {shown}; its log says why. Try "
+        "again, and report it if it happens again",
+        headers=security_headers(path),
+    )

@@ -79,7 +79,8 @@ def test_remote_viewer_needs_the_token(tmp_path: object) -> None:
     from server.settings import load_settings
 
     assert isinstance(tmp_path, Path)
-    app = create_app(load_settings({"token": TOKEN, "maps_dir": str(tmp_path)}, {}))
+    flags = {"token": TOKEN, "maps_dir": str(tmp_path), "host": "0.0.0.0"}  # on the LAN
+    app = create_app(load_settings(flags, {}))
     with TC(app, client=("192.0.2.7", 5000)) as remote:
         r = remote.get("/api/state")
         assert r.status_code == 401 and "token" in r.json()["detail"]

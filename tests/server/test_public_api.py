@@ -18,10 +18,12 @@ PUBLIC = {
     "server.backends.sim": ["SimBackend"],
     "server.backends.p3at": ["P3ATBackend"],
     "server.settings": [
+        "LOOPBACK_HOST_NAMES",
         "Settings",
         "SettingsError",
         "is_loopback",
         "load_settings",
+        "normalise_host",
         "parse_speed",
         "parse_vector",
     ],

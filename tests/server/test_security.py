@@ -1,8 +1,9 @@
 """The protections of server.api.security (threat model: docs/security.md).
 
-Security headers and the console's CSP, the upload cap (413 before the body is read), the
-lease rate limit (429 with Retry-After), the constant-time token check, CORS closed by
-default, and the settings that tune them.
+Security headers and the console's CSP, the Host check against DNS rebinding (400), the
+upload cap (413 before the body is read, on any route), the lease rate limit (429 with
+Retry-After), the constant-time token check, CORS closed by default, the 500 of an
+unhandled exception, and the settings that tune them.
 """
 
 from __future__ import annotations
@@ -17,16 +18,22 @@ from typing import Any
 import pytest
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
+from starlette.testclient import WebSocketDenialResponse
 
+from cli.main import main
+from server.api.responses import install_error_handlers
 from server.api.security import (
     CONSOLE_CSP,
     DOCS_CSP,
     VIEW3D_CSP,
     RateLimiter,
+    host_name,
+    install_security,
     token_matches,
 )
-from server.app import create_app, default_web_dir
-from server.settings import SettingsError, load_settings
+from server.app import build_openapi, create_app, default_web_dir
+from server.settings import LOOPBACK_HOST_NAMES, SettingsError, load_settings
+from server.ws import PROTOCOL
 from tests.server.conftest import AUTH, TOKEN, make_client
 
 BASE_HEADERS = {
@@ -120,7 +127,11 @@ def _small_cap_app(tmp_path: Path) -> FastAPI:
 
 
 def _call(
-    app: FastAPI, path: str, headers: dict[str, str], chunks: Iterator[bytes]
+    app: FastAPI,
+    path: str,
+    headers: dict[str, str],
+    chunks: Iterator[bytes],
+    method: str = "POST",
 ) -> tuple[int, dict[str, str], dict[str, Any], int]:
     """One HTTP request straight through ASGI, the body fed chunk by chunk; returns the
     status, headers, JSON body and how many body chunks the app asked for."""
@@ -142,13 +153,18 @@ def _call(
         "type": "http",
         "asgi": {"version": "3.0"},
         "http_version": "1.1",
-        "method": "POST",
+        "method": method,
         "scheme": "http",
         "path": path,
         "raw_path": path.encode(),
         "query_string": b"format=.json",
         "root_path": "",
-        "headers": [(k.lower().encode(), v.encode()) for k, v in headers.items()],
+        # A loopback Host unless the test gives one; an empty value leaves the header out.
+        "headers": [
+            (k.lower().encode(), v.encode())
+            for k, v in {"host": "127.0.0.1:8000", **headers}.items()
+            if v
+        ],
         "client": ("127.0.0.1", 40000),
         "server": ("127.0.0.1", 8000),
     }
@@ -188,6 +204,30 @@ def test_streamed_oversized_upload_stops_at_the_cap(tmp_path: Path) -> None:
     assert status == 413 and "send a smaller file" in body["detail"]
     assert pulled <= 16 // 4 + 1  # reading stopped as soon as the cap was passed
     assert not list(tmp_path.iterdir())
+
+
+def test_a_body_sent_to_a_bodyless_route_gets_the_declared_413(tmp_path: Path) -> None:
+    app = _small_cap_app(tmp_path)
+    headers = {"content-type": "application/json", "content-length": str(10**6)}
+    status, out, body, pulled = _call(app, "/api/state", headers, _chunks(64, 4 * KIB), "GET")
+    assert status == 413 and pulled == 0 and "NFNAV_MAX_UPLOAD_MB" in body["detail"]
+    _assert_protected(out)
+    # ... and the OpenAPI says so, there and on every other operation (schemathesis checks
+    # every answer's status against it).
+    paths = build_openapi()["paths"]
+    assert (
+        "ErrorOut"
+        in paths["/api/state"]["get"]["responses"]["413"]["content"]["application/json"]["schema"][
+            "$ref"
+        ]
+    )
+    undeclared = [
+        f"{method} {path}"
+        for path, item in paths.items()
+        for method, op in item.items()
+        if not {"400", "413"} <= set(op["responses"])
+    ]
+    assert undeclared == []
 
 
 def test_oversized_json_body_and_import_through_http(tmp_path: Path) -> None:
@@ -293,7 +333,8 @@ def test_control_needs_exactly_the_token(
 def test_remote_websocket_needs_exactly_the_token(tmp_path: Path) -> None:
     from starlette.websockets import WebSocketDisconnect
 
-    app = create_app(load_settings({"token": TOKEN, "maps_dir": str(tmp_path)}, {}))
+    flags = {"token": TOKEN, "maps_dir": str(tmp_path), "host": "0.0.0.0"}  # on the LAN
+    app = create_app(load_settings(flags, {}))
     with TestClient(app, client=("192.0.2.7", 5000)) as remote:
         for token in ("", "test-tokeX", TOKEN + "x"):
             with (
@@ -304,6 +345,167 @@ def test_remote_websocket_needs_exactly_the_token(tmp_path: Path) -> None:
             assert refused.value.code == 1008
         with remote.websocket_connect(f"/ws?token={TOKEN}", subprotocols=["nfnav.v1"]) as ws:
             assert json.loads(ws.receive_text())["type"] == "snapshot"
+
+
+# -- the Host header (DNS rebinding) -----------------------------------------------------
+
+
+def _refused_host(r: Any, name: str, csp: str = CONSOLE_CSP) -> None:
+    assert r.status_code == 400, r.text
+    body = r.json()
+    assert body["type"] == "error" and f"host {name!r}" in body["detail"]
+    assert f"--allowed-hosts {name}" in body["detail"]
+    _assert_protected(r.headers, csp)
+
+
+def test_a_loopback_console_answers_only_to_loopback_names(client: TestClient) -> None:
+    """A page of another site that rebinds its name to 127.0.0.1 sends its own name as Host:
+    refused, for watching, acting, the stop and the page alike."""
+    for host in ("evil.example", "evil.example:8000", "127.0.0.1.evil.example", "localhost.a"):
+        name = host.split(":")[0]
+        _refused_host(client.get("/api/state", headers={"Host": host}), name)
+    _refused_host(client.get("/", headers={"Host": "evil.example"}), "evil.example")
+    _refused_host(client.post("/api/run/stop", headers={"Host": "evil.example"}), "evil.example")
+    r = client.post("/api/run/start", headers={**AUTH, "Host": "evil.example:8000"})
+    _refused_host(r, "evil.example")
+    for host in ("localhost", "localhost:8000", "LocalHost.:80", "127.0.0.1:1234", "[::1]:8000"):
+        assert client.get("/api/state", headers={"Host": host}).status_code == 200, host
+
+
+def test_malformed_or_missing_host_is_refused_in_words(client: TestClient) -> None:
+    r = client.get("/api/state", headers={"Host": "evil.example:80:80"})
+    assert r.status_code == 400 and "is not a host name with an optional port" in r.text
+    _assert_protected(r.headers)
+    # Without a Host header (straight through ASGI: HTTP clients always send one).
+    app = client.app
+    assert isinstance(app, FastAPI)
+    status, _out, body, _pulled = _call(app, "/api/state", {"host": ""}, iter([]), "GET")
+    assert status == 400 and "send the name you reach the console by" in body["detail"]
+
+
+def test_the_host_check_guards_the_websockets(client: TestClient) -> None:
+    for path, csp in (("/ws", CONSOLE_CSP), ("/view3d", VIEW3D_CSP)):
+        with (
+            pytest.raises(WebSocketDenialResponse) as refused,
+            client.websocket_connect(
+                path, subprotocols=[PROTOCOL], headers={"Host": "evil.example:8000"}
+            ),
+        ):
+            pass
+        _refused_host(refused.value, "evil.example", csp)  # an HTTP answer, with the headers
+    headers = {"Host": "127.0.0.1:8000"}
+    with client.websocket_connect("/ws", subprotocols=[PROTOCOL], headers=headers) as ws:
+        assert ws.receive_json()["type"] == "snapshot"
+
+
+def test_a_server_without_websocket_denials_gets_a_close(client: TestClient) -> None:
+    """A server that cannot answer a handshake with HTTP (no websocket.http.response
+    extension) gets the handshake closed, which it sends as 403."""
+    sent: list[dict[str, Any]] = []
+
+    async def receive() -> dict[str, Any]:
+        return {"type": "websocket.connect"}
+
+    async def send(message: dict[str, Any]) -> None:
+        sent.append(message)
+
+    scope = {
+        "type": "websocket",
+        "asgi": {"version": "3.0"},
+        "scheme": "ws",
+        "path": "/ws",
+        "raw_path": b"/ws",
+        "query_string": b"",
+        "root_path": "",
+        "headers": [(b"host", b"evil.example")],
+        "client": ("127.0.0.1", 40000),
+        "server": ("127.0.0.1", 8000),
+        "subprotocols": [PROTOCOL],
+    }
+    asyncio.run(client.app(scope, receive, send))
+    assert sent == [{"type": "websocket.close", "code": 1008, "reason": "host not allowed"}]
+
+
+def test_only_the_in_process_test_client_may_say_testserver(tmp_path: Path) -> None:
+    """Starlette's TestClient and schemathesis send 'Host: testserver' from the pseudo
+    address 'testclient'; from a real address that name is refused like any other."""
+    app = create_app(load_settings({"token": TOKEN, "maps_dir": str(tmp_path)}, {}))
+    with TestClient(app) as local:
+        assert local.get("/api/state").status_code == 200
+        real = TestClient(app, client=("127.0.0.1", 40000))
+        _refused_host(real.get("/api/state"), "testserver")
+        assert real.get("/api/state", headers={"Host": "127.0.0.1:8000"}).status_code == 200
+
+
+def test_a_lan_console_answers_to_any_name_unless_they_are_listed(tmp_path: Path) -> None:
+    with make_client(tmp_path, host="0.0.0.0") as c:
+        assert c.get("/api/state", headers={"Host": "robot.lan:8000"}).status_code == 200
+        assert c.get("/api/state", headers={"Host": "192.168.1.20"}).status_code == 200
+    with make_client(tmp_path, host="192.168.1.20", allowed_hosts="Robot.LAN") as c:
+        for host in ("robot.lan:8000", "192.168.1.20:8000", "localhost:8000"):
+            assert c.get("/api/state", headers={"Host": host}).status_code == 200, host
+        _refused_host(c.get("/api/state", headers={"Host": "other.lan"}), "other.lan")
+
+
+def test_host_names_are_read_without_port_case_or_brackets() -> None:
+    assert host_name("Robot.LAN.:8000") == "robot.lan"
+    assert host_name("[::1]:8000") == host_name("[0:0:0:0:0:0:0:1]") == "::1"
+    assert host_name("127.0.0.1") == "127.0.0.1"
+    malformed = (None, "", "*", "::1", "a:b", "a:", "a:８０", "[::1", "[::1]x", "a b", "a/b")
+    for bad in (*malformed, "\u212aey.lan"):  # the Kelvin sign: lower() makes it "k"
+        assert host_name(bad) is None, bad
+
+
+def test_allowed_hosts_settings_from_the_bind_address_flags_and_environment() -> None:
+    assert load_settings({}, {}).allowed_hosts == LOOPBACK_HOST_NAMES
+    assert load_settings({"host": "::1"}, {}).allowed_hosts == LOOPBACK_HOST_NAMES
+    lan = {"host": "0.0.0.0", "token": TOKEN}
+    assert load_settings(lan, {}).allowed_hosts == ("*",)
+    env = {"NFNAV_ALLOWED_HOSTS": "Robot.LAN., [FE80::1], robot.lan"}
+    s = load_settings({"host": "192.168.1.20", "token": TOKEN}, env)
+    assert s.allowed_hosts == (*LOOPBACK_HOST_NAMES, "192.168.1.20", "robot.lan", "fe80::1")
+    assert load_settings({"allowed_hosts": "a.lan"}, env).allowed_hosts[-1] == "a.lan"  # flag
+    for bad in ("http://robot.lan", "robot.lan:8000", "robot lan", "robot.lan/x"):
+        with pytest.raises(SettingsError, match="without scheme, path or port"):
+            load_settings({"allowed_hosts": bad}, {})
+
+
+def test_serve_takes_allowed_hosts_from_its_flag(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["serve", "--allowed-hosts", "http://robot.lan", "--port", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "allowed_hosts 'http://robot.lan'" in err and "robot.lan,192.168.1.20" in err
+
+
+# -- an unhandled exception ----------------------------------------------------------------
+
+
+def test_an_unhandled_exception_is_a_500_in_the_error_shape_with_the_headers() -> None:
+    """Starlette answers it from its outermost layer, outside every middleware: the
+    project's stack, applied to a small app with a route that fails."""
+    app = FastAPI()
+    install_error_handlers(app)
+    install_security(app, load_settings({}, {}))
+
+    @app.get("/api/fails")
+    async def fails() -> None:
+        raise RuntimeError("secret detail from /etc/nfnav")
+
+    with TestClient(app, raise_server_exceptions=False) as c:
+        r = c.get("/api/fails")
+        assert r.status_code == 500 and r.headers["content-type"] == "application/json"
+        body = r.json()
+        assert body["type"] == "error" and "GET /api/fails" in body["detail"]
+        assert "log" in body["detail"] and "report it" in body["detail"]
+        assert "secret" not in r.text and "Traceback" not in r.text
+        assert "RuntimeError" not in r.text
+        _assert_protected(r.headers)
+        with pytest.raises(RuntimeError, match="secret"):  # raised on to the server's log
+            TestClient(app).get("/api/fails")
+
+
+def test_the_console_installs_the_500_answer(client: TestClient) -> None:
+    app = client.app
+    assert isinstance(app, FastAPI) and Exception in app.exception_handlers
 
 
 # -- CORS -------------------------------------------------------------------------------

@@ -24,7 +24,8 @@ def test_serve_rejects_an_unknown_map(capsys: pytest.CaptureFixture[str]) -> Non
 
 
 def test_remote_websocket_viewer_needs_the_token(tmp_path: Path) -> None:
-    app = create_app(load_settings({"token": TOKEN, "maps_dir": str(tmp_path)}, {}))
+    flags = {"token": TOKEN, "maps_dir": str(tmp_path), "host": "0.0.0.0"}  # on the LAN
+    app = create_app(load_settings(flags, {}))
     with TestClient(app, client=("192.0.2.7", 5000)) as remote:
         with (
             pytest.raises(WebSocketDisconnect) as info,

@@ -18,12 +18,13 @@ from server.ws import PROTOCOL
 from tests.server.conftest import TOKEN, make_client
 
 REMOTE = ("192.0.2.7", 5000)  # a viewer on another machine (TEST-NET address)
+LAN = "0.0.0.0"  # so the console is bound where another machine reaches it (any Host name)
 
 
 def test_the_page_turns_the_token_into_a_cookie_and_drops_it_from_the_url(
     tmp_path: Path,
 ) -> None:
-    with make_client(tmp_path) as client:
+    with make_client(tmp_path, host=LAN) as client:
         remote = TestClient(client.app, client=REMOTE)
         r = remote.get(f"/?token={TOKEN}&panel=3d", follow_redirects=False)
         assert r.status_code == 303 and r.headers["location"] == "/?panel=3d"
@@ -40,7 +41,7 @@ def test_the_page_turns_the_token_into_a_cookie_and_drops_it_from_the_url(
 
 
 def test_the_cookie_lets_a_remote_browser_watch_and_act(tmp_path: Path) -> None:
-    with make_client(tmp_path) as client:
+    with make_client(tmp_path, host=LAN) as client:
         stranger = TestClient(client.app, client=REMOTE)
         assert stranger.get("/api/state").status_code == 401
         r = stranger.post("/api/run/start", headers={"X-Nfnav-Client": "b"})
@@ -56,7 +57,7 @@ def test_the_cookie_lets_a_remote_browser_watch_and_act(tmp_path: Path) -> None:
 def test_the_websocket_takes_the_token_from_a_header_and_refuses_without(
     tmp_path: Path,
 ) -> None:
-    with make_client(tmp_path) as client:
+    with make_client(tmp_path, host=LAN) as client:
         remote = TestClient(client.app, client=REMOTE)
         with remote.websocket_connect(
             "/ws", subprotocols=[PROTOCOL], headers={"Authorization": f"Bearer {TOKEN}"}

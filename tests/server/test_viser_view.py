@@ -135,7 +135,8 @@ def test_the_3d_view_is_served_through_the_console_with_the_token(tmp_path: Path
 
     from tests.server.conftest import TOKEN
 
-    with make_client(tmp_path, viser="on", viser_port=0) as client:
+    # Bound to the LAN (any Host name), as a console a remote viewer reaches is.
+    with make_client(tmp_path, viser="on", viser_port=0, host="0.0.0.0") as client:
         page = client.get("/view3d/")
         assert page.status_code == 200 and b"<html" in page.content.lower()
         protocol = f"viser-v{viser.__version__}"
