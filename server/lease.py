@@ -1,6 +1,9 @@
 """The control lease: one controlling client at a time, any number of viewers.
 
-A client names itself with the ``X-Nfnav-Client`` header (any short string). ``acquire``
+A client names itself with the ``X-Nfnav-Client`` header, and may give a name to show
+(``POST /api/lease {"name": ...}``); both are shown to every viewer and written to logs, so
+the API refuses them (422) unless they fit :data:`server.schemas.DISPLAY_NAME_PATTERN`: at
+most 64 characters, one line, no control characters. ``acquire``
 succeeds when the lease is free or already the caller's; ``take_over`` moves it and
 records a notice for the previous holder (it appears in the published state's ``lease``
 field, which every websocket client receives). The lease carries no timeout: the holder

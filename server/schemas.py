@@ -6,11 +6,15 @@ of the web client are generated from these models' JSON schema (``server.tsgen``
 
 from __future__ import annotations
 
+import re
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, WithJsonSchema
+from pydantic_core import PydanticCustomError
 
 __all__ = [
+    "DISPLAY_NAME_MAX_CHARS",
+    "DISPLAY_NAME_PATTERN",
     "AccessPointIn",
     "ControllerIn",
     "ControllerOut",
@@ -43,6 +47,7 @@ __all__ = [
     "TermEdit",
     "TermSpec",
     "TrajectoryOut",
+    "display_name_problem",
 ]
 
 
@@ -58,6 +63,56 @@ class _Model(BaseModel):
 PointM = Annotated[
     tuple[float, float],
     WithJsonSchema({"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}),
+]
+
+
+# A name every viewer is shown and the log records (the lease holder's): no control
+# characters (C0 with tab and newlines, DEL, C1), no Unicode line or paragraph separators,
+# no bidirectional controls (they reorder what is shown around them). The pattern is in the
+# OpenAPI; the check below gives the reason in words.
+DISPLAY_NAME_MAX_CHARS = 64
+_NOT_DISPLAYABLE = r"\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u2028-\u202e\u2066-\u2069"
+DISPLAY_NAME_PATTERN = f"^[^{_NOT_DISPLAYABLE}]*$"
+_NOT_DISPLAYABLE_RE = re.compile(f"[{_NOT_DISPLAYABLE}]")
+_LINE_BREAKS = "\n\r\x0b\x0c\x85\u2028\u2029"
+
+
+def display_name_problem(text: str) -> str | None:
+    """What makes ``text`` unfit to show as a name, in words; ``None`` when it is fit."""
+    bad = _NOT_DISPLAYABLE_RE.search(text)
+    if bad is None:
+        return None
+    char = bad.group()
+    if char in _LINE_BREAKS:
+        kind = "a line break"
+    elif ord(char) >= 0x61C:
+        kind = "a bidirectional control character"
+    else:
+        kind = "a control character"
+    return (
+        f"must not contain {kind} (U+{ord(char):04X} at character {bad.start()}): "
+        "use letters, digits, spaces and punctuation on one line"
+    )
+
+
+def _displayable(text: str) -> str:
+    problem = display_name_problem(text)
+    if problem is not None:
+        raise PydanticCustomError("display_name", problem)
+    return text
+
+
+DisplayName = Annotated[
+    str,
+    Field(
+        max_length=DISPLAY_NAME_MAX_CHARS,
+        json_schema_extra={"pattern": DISPLAY_NAME_PATTERN},
+        description=(
+            f"shown to every viewer: at most {DISPLAY_NAME_MAX_CHARS} characters, on one "
+            "line, without control characters"
+        ),
+    ),
+    AfterValidator(_displayable),
 ]
 
 
@@ -253,7 +308,7 @@ class LocaliserNoiseIn(_Model):
 
 class LeaseIn(_Model):
     type: Literal["lease"] = "lease"
-    name: str = Field(default="", max_length=64)
+    name: DisplayName = ""
 
 
 class LeaseOut(_Model):

@@ -4,7 +4,9 @@
 request that may watch (loopback clients always, others with the token); ``Controller``
 allows a request that may act (the token, and the lease if another client holds it);
 ``LeaseRate`` spends one request of the client address's lease budget (429 beyond it);
-the client's identity comes from the ``X-Nfnav-Client`` header.
+the client's identity comes from the ``X-Nfnav-Client`` header (shown to viewers as the
+lease holder's name when none is given, so it follows the same rule as a name: one line, no
+control characters; 422 otherwise).
 
 The token comes as ``Authorization: Bearer T`` (declared in the OpenAPI as the HTTP bearer
 scheme), as the browser console's cookie, or as ``?token=T``
@@ -18,11 +20,13 @@ import math
 from typing import Annotated
 
 from fastapi import Depends, Header, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from server.api.security import RateLimiter, may_watch, presented_token, token_matches
 from server.errors import ControlDenied, RateLimited
 from server.maps_store import MapStore
+from server.schemas import DISPLAY_NAME_MAX_CHARS, DISPLAY_NAME_PATTERN, display_name_problem
 from server.session import RobotSession
 from server.settings import Settings
 
@@ -78,8 +82,24 @@ async def request_token(
 Token = Annotated[str | None, Depends(request_token)]
 
 
-async def client_id(x_nfnav_client: Annotated[str | None, Header()] = None) -> str:
-    return (x_nfnav_client or "anonymous")[:64]
+async def client_id(
+    x_nfnav_client: Annotated[
+        str | None,
+        Header(
+            description=(
+                "who you are: the lease is held by this name, and it is shown to every "
+                "viewer when you take control without giving one (the first "
+                f"{DISPLAY_NAME_MAX_CHARS} characters, on one line, no control characters)"
+            ),
+            json_schema_extra={"pattern": DISPLAY_NAME_PATTERN},
+        ),
+    ] = None,
+) -> str:
+    if x_nfnav_client is not None and (problem := display_name_problem(x_nfnav_client)):
+        where = ("header", "X-Nfnav-Client")
+        error = {"type": "display_name", "loc": where, "msg": problem, "input": x_nfnav_client}
+        raise RequestValidationError([error])
+    return (x_nfnav_client or "anonymous")[:DISPLAY_NAME_MAX_CHARS]
 
 
 ClientId = Annotated[str, Depends(client_id)]
