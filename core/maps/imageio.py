@@ -8,17 +8,26 @@ An image is refused *before* its pixels are decoded when its header declares mor
 ``max_pixels`` pixels (default :data:`DEFAULT_MAX_PIXELS`): a tiny compressed file may
 declare a 60000 x 60000 image, and decoding it would take gigabytes. Decoding needs about
 ``channels`` bytes per pixel twice over (Pillow's buffer and the array), so the default
-costs at most ~800 MB for an RGBA image. Pillow has its own, larger, limit
-(``PIL.Image.MAX_IMAGE_PIXELS`` x 2, about 179 million pixels) which also applies.
+costs at most ~800 MB for an RGBA image.
+
+``max_pixels`` is the only size rule. Pillow has its own, process-wide one
+(``PIL.Image.MAX_IMAGE_PIXELS``, about 89.5 million pixels: a warning above it, an error
+above twice it), which :func:`PIL.Image.open` applies; so the file is identified here from
+Pillow's registry of formats (what ``Image.open`` does, without that check), which leaves
+the process-wide setting alone and is safe from any thread. A few multi-image formats
+(GIF frames, ICO, TIFF tiles) check Pillow's limit again while decoding; that refusal is
+reported as Pillow's.
 """
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 import numpy.typing as npt
-from PIL import Image
+from PIL import Image, ImageFile, UnidentifiedImageError
 
 from core.maps.errors import MapFileNotFoundError, MapFormatError
 
@@ -36,6 +45,31 @@ def _check_max_pixels(max_pixels: int) -> None:
         raise ValueError(f"max_pixels must be a positive whole number, got {max_pixels!r}")
 
 
+def _identify(fp: IO[bytes], filename: str) -> ImageFile.ImageFile:
+    """The image in ``fp``, its header read and its pixels not, by the first of Pillow's
+    registered formats that accepts it: :func:`PIL.Image.open`'s search (the common
+    plugins first, then all) without its decompression-bomb check. Raises
+    :class:`PIL.UnidentifiedImageError` when no format reads the file."""
+    prefix = fp.read(16)
+    tried: set[str] = set()
+    for load_plugins in (Image.preinit, Image.init):
+        load_plugins()
+        for fmt in list(Image.ID):
+            if fmt in tried:
+                continue
+            tried.add(fmt)
+            factory, accept = Image.OPEN[fmt]
+            verdict = True if accept is None else accept(prefix)
+            if not verdict or isinstance(verdict, str):  # a string: why it is not this format
+                continue
+            fp.seek(0)
+            try:
+                return factory(fp, filename)
+            except (SyntaxError, IndexError, TypeError, struct.error):
+                continue  # not this format after all (Image.open goes on the same way)
+    raise UnidentifiedImageError(f"cannot identify image file {filename!r}")
+
+
 def read_image_u8(path: Path, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> npt.NDArray[np.uint8]:
     """The image's channels as ``uint8[rows, columns, channels]``.
 
@@ -50,7 +84,7 @@ def read_image_u8(path: Path, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> npt.ND
     if not exists:
         raise MapFileNotFoundError(str(path))
     try:
-        with Image.open(path) as opened:
+        with path.open("rb") as fp, _identify(fp, str(path)) as opened:
             width, height = opened.size  # from the header: nothing decoded yet
             if width < 1 or height < 1:
                 raise MapFormatError(
@@ -82,7 +116,8 @@ def read_image_u8(path: Path, *, max_pixels: int = DEFAULT_MAX_PIXELS) -> npt.ND
     except MapFormatError:
         raise
     except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
-        # Pillow's own limit (its warning, when warnings are errors, as in the tests).
+        # Pillow's own limit, where a format's decoder checks it again (its warning, when
+        # warnings are errors, as in the tests).
         raise MapFormatError(
             f"image: refused by Pillow's decompression-bomb check ({exc}); crop or downscale "
             "the image",

@@ -39,6 +39,7 @@ from core.maps import (
     rectangle,
     validate_map,
 )
+from core.maps.imageio import DEFAULT_MAX_PIXELS, read_image_u8
 from core.maps.raster import merge_cells
 
 FUZZ = settings(
@@ -174,12 +175,39 @@ def _png_with_size(width: int, height: int) -> bytes:
 def test_a_bitmap_too_large_for_memory_is_refused_before_decoding(tmp_path: Path) -> None:
     path = tmp_path / "bomb.png"
     path.write_bytes(_png_with_size(60_000, 60_000))  # ~900 bytes claiming 3.6 Gpx
-    # Pillow's own check refuses this one (it raised DecompressionBombError, a crash).
-    _refused(path, "image:", "decompression-bomb", resolution_m=0.05)
+    # The importer's cap refuses it (Pillow's own check, which raised DecompressionBombError,
+    # a crash, once, no longer decides).
+    _refused(path, "image:", "60000 x 60000 = 3600000000 pixels", "limit of 100000000")
     # 64 Mpx, under Pillow's limit: the importer's own cap refuses it, from the header.
     path.write_bytes(_png_with_size(8_000, 8_000))
     words = ("image:", "8000 x 8000 = 64000000 pixels", "limit of 50000000")
     _refused(path, *words, size_m=(5, 5), max_pixels=50_000_000)
+
+
+def test_pillows_own_limit_does_not_decide(tmp_path: Path) -> None:
+    """Between Pillow's limit (Image.MAX_IMAGE_PIXELS, ~89.5 Mpx: a DecompressionBombWarning,
+    an error under this suite's filterwarnings) and the importers' cap (100 Mpx), an image
+    loads; above the cap it is refused with the cap's message, also past twice Pillow's
+    limit (where Pillow itself raises DecompressionBombError)."""
+    pillow_limit = Image.MAX_IMAGE_PIXELS
+    assert pillow_limit is not None and pillow_limit < 95_000_000 < DEFAULT_MAX_PIXELS
+    path = tmp_path / "large.png"
+    big = Image.new("1", (10_000, 9_500), 1)  # 95 Mpx, 1 bit per pixel: small on disk
+    big.paste(0, (100, 200, 300, 400))
+    big.save(path)
+    del big
+    data = read_image_u8(path)
+    assert data.shape == (9_500, 10_000, 1) and data.dtype == np.uint8
+    assert data[300, 200, 0] == 0 and data[0, 0, 0] == 255 and data[9_499, 9_999, 0] == 255
+    del data
+    with pytest.raises(MapFormatError, match="10000 x 9500 = 95000000 pixels is more than"):
+        read_image_u8(path, max_pixels=90_000_000)
+    # 200 Mpx declared, more than twice Pillow's limit: refused by the cap, in its words.
+    path.write_bytes(_png_with_size(20_000, 10_000))
+    words = ("20000 x 10000 = 200000000 pixels", "limit of 150000000")
+    error = _refused(path, *words, resolution_m=0.05, max_pixels=150_000_000)
+    assert "decompression" not in str(error)
+    assert pillow_limit == Image.MAX_IMAGE_PIXELS  # the process-wide setting is untouched
 
 
 def test_the_pixel_cap_is_a_parameter(tmp_path: Path) -> None:
