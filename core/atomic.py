@@ -7,22 +7,30 @@ a power cut. On any failure the temporary file is removed and the target is unto
 
 A process killed between the write and the rename leaves only a stray
 ``.<name>.<random>.tmp`` beside the target (never the target itself half-written);
-:func:`stray_temp_files` lists them so a store can clean up at start.
+:func:`stray_temp_files` lists them, and :func:`remove_stray_temp_files` deletes those old
+enough that no writer can still be busy with them (``nfnav serve`` does it at start for its
+maps and data folders).
 
-Every place that saves maps, parameter sets or calibration results goes through here.
+Every place that saves maps, parameter sets, calibration results, benchmark reports and
+generated sources goes through here.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
+import time
 from pathlib import Path
 
-__all__ = ["TEMP_SUFFIX", "stray_temp_files", "write_atomic"]
+__all__ = ["TEMP_SUFFIX", "remove_stray_temp_files", "stray_temp_files", "write_atomic"]
 
 TEMP_SUFFIX = ".tmp"
 """Suffix of the temporary files (they also start with ``.<target name>.``)."""
+
+# ".<target name>.<8 characters of tempfile's alphabet>.tmp": what mkstemp makes below.
+_TEMP_NAME = re.compile(r"\..+\.[a-z0-9_]{8}" + re.escape(TEMP_SUFFIX))
 
 
 def write_atomic(
@@ -56,15 +64,30 @@ def write_atomic(
 
 
 def stray_temp_files(folder: str | os.PathLike[str]) -> list[Path]:
-    """Temporary files that a killed writer left in ``folder`` (safe to delete)."""
+    """The temporary files of :func:`write_atomic` in ``folder``: left by a killed writer,
+    or in use by a running one (see :func:`remove_stray_temp_files`)."""
     base = Path(folder)
     if not base.is_dir():
         return []
-    return sorted(
-        p
-        for p in base.iterdir()
-        if p.name.startswith(".") and p.name.endswith(TEMP_SUFFIX) and p.is_file()
-    )
+    return sorted(p for p in base.iterdir() if _TEMP_NAME.fullmatch(p.name) and p.is_file())
+
+
+def remove_stray_temp_files(folder: str | os.PathLike[str], *, min_age_s: float) -> list[Path]:
+    """Delete the temporary files of :func:`write_atomic` in ``folder`` last modified more
+    than ``min_age_s`` seconds ago (a younger one may belong to a writer still at work, in
+    this process or another); returns the files removed. Files that vanish meanwhile or
+    cannot be removed are skipped: cleaning up must not stop a start."""
+    removed: list[Path] = []
+    now_s = time.time()
+    for path in stray_temp_files(folder):
+        try:
+            if now_s - path.stat().st_mtime <= min_age_s:
+                continue
+            path.unlink()
+        except OSError:
+            continue
+        removed.append(path)
+    return removed
 
 
 def _read_umask() -> int:

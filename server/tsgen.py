@@ -19,6 +19,7 @@ from typing import Any
 from pydantic import BaseModel
 from pydantic.json_schema import models_json_schema
 
+from core.atomic import write_atomic
 from server import wire
 
 __all__ = ["generate", "main"]
@@ -111,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     out: Path = args.output or default_output()
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(generate(), encoding="utf-8")
+    write_atomic(out, generate())  # a build never sees half a file (UTF-8)
     print(f"wrote {out}")
     return 0
 

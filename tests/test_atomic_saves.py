@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from core.atomic import stray_temp_files, write_atomic
+from core.atomic import remove_stray_temp_files, stray_temp_files, write_atomic
 from core.loc.calibration import HardIronCalibration
 from core.maps import Bounds, Map, load_map_json, rectangle, save_map_json
 from core.robot_calibration import load_calibration, save_calibration
@@ -56,6 +56,34 @@ def test_a_failed_write_leaves_the_target_and_no_temporary_file(tmp_path: Path) 
     assert stray_temp_files(tmp_path) == []
     with pytest.raises(FileNotFoundError):
         write_atomic(tmp_path / "no-such-folder" / "f", "x")
+
+
+def test_stray_temp_files_older_than_the_age_are_removed(tmp_path: Path) -> None:
+    """Only this module's names (".<target>.<8 of tempfile's characters>.tmp") and only old
+    ones: a younger file may be a writer's, busy right now."""
+    old_s = time.time() - 120.0
+    leftovers = [tmp_path / ".params.json.k2_x9qaz.tmp", tmp_path / ".a b.json.abcdefgh.tmp"]
+    fresh = tmp_path / ".maze.json.0123abcd.tmp"
+    others = [
+        tmp_path / ".notes.tmp",  # not this module's naming
+        tmp_path / "maze.json.abcdefgh.tmp",  # no leading dot
+        tmp_path / ".maze.json.ABCDEFGH.tmp",  # tempfile's names are lower case
+        tmp_path / "maze.json",
+    ]
+    for path in (*leftovers, fresh, *others):
+        path.write_text("x")
+        if path is not fresh:
+            os.utime(path, (old_s, old_s))
+    (tmp_path / ".dir.abcdefgh.tmp").mkdir()  # a folder is never removed
+    assert stray_temp_files(tmp_path) == sorted([*leftovers, fresh])
+    assert sorted(remove_stray_temp_files(tmp_path, min_age_s=60.0)) == sorted(leftovers)
+    assert stray_temp_files(tmp_path) == [fresh]
+    assert all(p.exists() for p in others) and (tmp_path / ".dir.abcdefgh.tmp").is_dir()
+    assert remove_stray_temp_files(tmp_path / "missing", min_age_s=60.0) == []
+    # A real writer's temporary file matches the naming.
+    target = tmp_path / "real.json"
+    write_atomic(target, "x")
+    assert stray_temp_files(tmp_path) == [fresh]
 
 
 def _umask() -> int:

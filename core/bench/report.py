@@ -7,11 +7,15 @@ trajectories per controller, steering and speed factor (speed / cruise speed) pe
 iteration, navigator compute time per iteration and cumulative power, on the cluttered
 world; VFH against BBFH with 25 x 25 and 33 x 33 active windows (the grid's
 ``active_cells``); the narrow passages; and the cluttered world with the thesis's sonar
-noise. Those episodes are seeded (seed 0), so the figures are reproducible.
+noise. Those episodes are seeded (seed 0), so the figures are reproducible. Every file is
+written atomically (:mod:`core.atomic`): an interrupted run leaves the previous report or
+plot, never half of one.
 """
 
 from __future__ import annotations
 
+import io
+import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
@@ -21,13 +25,15 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
 
+from core.atomic import write_atomic
 from core.bench.barn import BarnWorld, barn_table
 from core.bench.episode import EpisodeConfig, EpisodeResult, run_episode
 from core.bench.plot import plot_episodes
 from core.bench.report_tables import groups, steering_section, summary_table, table
 from core.bench.runner import summarise
-from core.maps import Map, load_map
+from core.maps import Goal, Map, StartPose, load_map
 from core.nav.base import Navigator
 from core.nav.bbfh import BBFHNavigator
 from core.nav.params import load_bbfh_params
@@ -72,6 +78,24 @@ def _recorded(
     )
 
 
+def _save_figure(fig: Figure, path: Path) -> None:
+    """``fig.savefig(path)``, atomically (the format from the suffix, as savefig does)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=path.suffix.removeprefix(".") or None)
+    write_atomic(path, buffer.getvalue())
+
+
+def _episodes_plot(
+    world_map: Map, start: StartPose, goal: Goal, results: list[EpisodeResult], path: Path
+) -> Path:
+    """:func:`plot_episodes` to ``path``, atomically: it writes to a file of its own, so it
+    draws into a scratch folder and the result replaces ``path`` whole."""
+    with tempfile.TemporaryDirectory(prefix="nfnav-plot-") as scratch:
+        drawn = plot_episodes(world_map, start, goal, results, Path(scratch) / path.name)
+        write_atomic(path, drawn.read_bytes())
+    return path
+
+
 def _series_plot(
     results: Sequence[EpisodeResult],
     series: Callable[[EpisodeResult], list[float]],
@@ -89,7 +113,7 @@ def _series_plot(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=3)
     fig.tight_layout()
-    fig.savefig(path)
+    _save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -167,7 +191,7 @@ def _figure_section(
     series: bool,
 ) -> list[str]:
     start, goal = world_map.scenario_pairs()[0]
-    traj = plot_episodes(world_map, start, goal, list(results), plots / f"{prefix}_paths.png")
+    traj = _episodes_plot(world_map, start, goal, list(results), plots / f"{prefix}_paths.png")
     lines = [f"## {title}", "", f"![{prefix} trajectories](benchmarks/{traj.name})", ""]
     lines += [*table(_EPISODE_HEADER, _episode_rows(results, labels)), ""]
     if series:
@@ -236,7 +260,7 @@ def _barn_section(
     ax.set_ylabel("success rate")
     ax.legend(fontsize=7, ncol=6)
     fig.tight_layout()
-    fig.savefig(plots / "barn_success.png")
+    _save_figure(fig, plots / "barn_success.png")
     plt.close(fig)
     return [*lines, "![BARN success per world](benchmarks/barn_success.png)", ""]
 
@@ -350,5 +374,5 @@ def write_report(
         series=False,
     )
     out = out_dir / "benchmarks.md"
-    out.write_text("\n".join(lines).rstrip() + "\n")
+    write_atomic(out, "\n".join(lines).rstrip() + "\n")
     return out
