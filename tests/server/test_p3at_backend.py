@@ -5,6 +5,16 @@ the robot's own SIP clock; the link pulled mid-run puts the console in stop with
 driver's reason, and the robot moves again only when the operator starts again; e-stop
 reaches the robot at once; simulator-only requests are refused with a reason; with a sensor
 hub the localiser's estimate drives the navigator.
+
+The runs to a goal drive ``nfnav emulate p3at`` in a process of its own, as a real robot is
+on its own computer: the OS schedules it apart from the console's threads, so a loaded
+machine does not starve its SIP clock through this process's interpreter lock. Their ground
+truth (the simulator's pose and collisions) comes from ``--report`` once the child stops.
+The other tests serve the emulator in this process (:class:`DeviceServer`) because what
+they check is read from inside the robot while the console is connected: the commands it
+heard and when (``device.received``), its true pose at several moments, its motion state,
+or a fault no child offers (SIPs stop while commands are still obeyed; the connection
+dropped with the same body left to reconnect to).
 """
 
 from __future__ import annotations
@@ -21,13 +31,16 @@ from fastapi.testclient import TestClient
 
 from core.drivers.arcos import Command as Arcos
 from core.drivers.emulator import DeviceServer, EmulatorConfig, P3ATDevice
-from core.drivers.hub import HubDevice, HubEmulatorConfig
 from core.maps import AccessPoint, Goal, Map, StartPose, dumps_map
-from tests.drivers.emulator_helpers import START, room
+from core.plan.factory import make_controller
+from core.robots import load_robot
+from tests.drivers.emulator_helpers import START, emulator_process, room
 from tests.server.conftest import AUTH, make_client
 from tests.server.test_run import wait_for
 
 GOAL_XY_M = (1.8, 0.6)
+# Only a backstop, should the test process die without stopping its emulator child.
+CHILD_LIFETIME_S = 300
 
 
 def robot_map(access_points: tuple[AccessPoint, ...] = ()) -> Map:
@@ -42,6 +55,21 @@ def robot_map(access_points: tuple[AccessPoint, ...] = ()) -> Map:
     )
 
 
+def write_map(tmp_path: Path, access_points: tuple[AccessPoint, ...] = ()) -> Path:
+    path = tmp_path / "robot-room.json"
+    path.write_text(dumps_map(robot_map(access_points)))
+    return path
+
+
+@pytest.fixture(scope="module", autouse=True)
+def kernels_loaded() -> None:
+    """The console connects to the robot before it builds its navigator, and the first
+    navigator built in a process loads the planner's compiled kernels: CPU under the
+    interpreter lock that the driver's reader would wait behind while its 0.5 s SIP
+    watchdog runs. Loaded here, before any link is up."""
+    make_controller("bbfh", load_robot("p3at"), "map")
+
+
 @pytest.fixture
 def emulator() -> Iterator[DeviceServer[P3ATDevice]]:
     dev = P3ATDevice(robot_map(), START, EmulatorConfig())
@@ -49,9 +77,18 @@ def emulator() -> Iterator[DeviceServer[P3ATDevice]]:
         yield srv
 
 
+def emulated_robot(
+    tmp_path: Path, *options: str, access_points: tuple[AccessPoint, ...] = ()
+) -> list[str]:
+    """``nfnav emulate`` arguments: the robot of :func:`emulator` (the room, the dock, the
+    default settings) on a free TCP port, with ``options``, reporting its truth on exit."""
+    path = write_map(tmp_path, access_points)
+    where = ["--tcp", "0", "--map", str(path), "--start", "dock"]
+    return ["p3at", *where, *options, "--report", "--duration", str(CHILD_LIFETIME_S)]
+
+
 def console(tmp_path: Path, robot_url: str, **flags: object) -> TestClient:
-    path = tmp_path / "robot-room.json"
-    path.write_text(dumps_map(robot_map(flags.pop("access_points", ()))))  # type: ignore[arg-type]
+    path = write_map(tmp_path, flags.pop("access_points", ()))  # type: ignore[arg-type]
     return make_client(
         tmp_path, backend="p3at", robot_url=robot_url, map=str(path), speed="1", **flags
     )
@@ -62,9 +99,16 @@ def true_x(srv: DeviceServer[P3ATDevice]) -> float:
         return srv.device.true_pose.x_m
 
 
-def test_stop_is_the_default_and_a_run_reaches_the_goal(
-    tmp_path: Path, emulator: DeviceServer[P3ATDevice]
-) -> None:
+def standing(state: dict[str, object]) -> bool:
+    """The robot's wheels (its SIPs) say it stands. A run finishes at speed and the robot
+    then brakes to rest; a child reports its true pose when it stops, so what the console
+    shows is compared with it once the robot stands: both are then of the same moment."""
+    return state["speed_mps"] == 0.0 and state["turn_rate_radps"] == 0.0
+
+
+def test_stop_is_the_default(tmp_path: Path, emulator: DeviceServer[P3ATDevice]) -> None:
+    """In this process: the robot's record of the commands it heard, and its true pose
+    while the console is connected, are what this test reads."""
     with console(tmp_path, emulator.url) as client:
         st = wait_for(client, lambda s: s["link"] is not None and s["link"]["sip_count"] > 3, 3.0)
         assert st["backend"] == "p3at" and st["mode"] == "stop"
@@ -83,24 +127,33 @@ def test_stop_is_the_default_and_a_run_reaches_the_goal(
         session = client.get("/api/session").json()
         assert session["backend"] == "p3at"
 
-        assert client.post("/api/run/start", headers=AUTH).status_code == 200
-        st = wait_for(client, lambda s: s["run_state"] == "finished", 40.0)
-        assert st["goal_reached"] and st["stop_reason"] == "goal reached"
-        assert st["link"]["stopped"]  # the robot is latched in stop at the goal
-        with emulator.lock:
-            true = emulator.device.true_pose
-            collisions = emulator.device.simulator.collisions
-        assert math.hypot(true.x_m - GOAL_XY_M[0], true.y_m - GOAL_XY_M[1]) < 0.6
-        assert collisions == 0
-        # The odometry shown (pose_true on a robot = odometry placed at the start) follows.
-        odom = st["pose_odom"]
-        assert odom == st["pose_true"]
-        assert math.hypot(odom["x_m"] - true.x_m, odom["y_m"] - true.y_m) < 0.1
+
+def test_a_run_reaches_the_goal(tmp_path: Path) -> None:
+    with emulator_process(emulated_robot(tmp_path), tmp_path / "emulator.log") as child:
+        with console(tmp_path, child.urls["p3at"]) as client:
+            wait_for(client, lambda s: s["link"]["state"] == "connected", 3.0)
+            assert client.post("/api/run/start", headers=AUTH).status_code == 200
+            st = wait_for(client, lambda s: s["run_state"] == "finished", 40.0)
+            assert st["goal_reached"] and st["stop_reason"] == "goal reached"
+            assert st["link"]["stopped"]  # the robot is latched in stop at the goal
+            rest = wait_for(client, standing, 5.0)
+        child.stop()
+        report = child.report()
+    true = report["true_pose"]
+    assert math.hypot(true["x_m"] - GOAL_XY_M[0], true["y_m"] - GOAL_XY_M[1]) < 0.6
+    assert report["collisions"] == 0
+    # The odometry shown (pose_true on a robot = odometry placed at the start) follows.
+    odom = rest["pose_odom"]
+    assert odom == rest["pose_true"]
+    assert math.hypot(odom["x_m"] - true["x_m"], odom["y_m"] - true["y_m"]) < 0.1
 
 
 def test_pulled_link_stops_the_console_and_only_the_operator_resumes(
     tmp_path: Path, emulator: DeviceServer[P3ATDevice]
 ) -> None:
+    """In this process: the link is dropped with the same body left to reconnect to (a
+    child's would be gone with it), and its true pose is read at four moments while the
+    console is connected (a child reports its truth only once, when it stops)."""
     with console(tmp_path, emulator.url) as client:
         wait_for(client, lambda s: s["link"]["state"] == "connected", 3.0)
         assert client.put("/api/mode", json={"mode": "teleop"}, headers=AUTH).status_code == 200
@@ -157,6 +210,7 @@ def test_pulled_link_stops_the_console_and_only_the_operator_resumes(
 def test_e_stop_reaches_the_robot_at_once(
     tmp_path: Path, emulator: DeviceServer[P3ATDevice]
 ) -> None:
+    """In this process: the time the robot received E_STOP is what this test reads."""
     with console(tmp_path, emulator.url) as client:
         wait_for(client, lambda s: s["link"]["state"] == "connected", 3.0)
         assert client.post("/api/run/start", headers=AUTH).status_code == 200
@@ -205,58 +259,39 @@ def test_unreachable_robot_is_a_clear_error(tmp_path: Path) -> None:
         console(tmp_path, "socket://127.0.0.1:9")
 
 
-def _run_to_the_end(client: TestClient, timeout_s: float) -> dict[str, object]:
-    """Start the run and wait until it finishes, starting it again as an operator would
-    when the driver stopped it: the emulator shares this process (and a loaded machine's
-    cores), so a SIP may now and then come later than the driver's 500 ms, which stops the
-    robot, as it must. What is tested here is where the run ends, not the link."""
-    deadline = time.monotonic() + timeout_s
-    starts = 0
-    while time.monotonic() < deadline:
-        st: dict[str, object] = client.get("/api/state").json()
-        if st["run_state"] == "finished":
-            return st
-        link = st["link"]
-        assert isinstance(link, dict)
-        idle = st["run_state"] != "running" and link["state"] == "connected" and starts < 5
-        if idle and client.post("/api/run/start", headers=AUTH).status_code == 200:
-            starts += 1
-        time.sleep(0.1)
-    raise AssertionError(f"the run did not finish in {timeout_s} s ({starts} starts)")
-
-
 def test_hub_feeds_the_localiser_and_the_navigator_drives_on_it(tmp_path: Path) -> None:
     aps = (AccessPoint("ap1", -3.0, 3.0), AccessPoint("ap2", 4.0, -3.0))
-    dev = P3ATDevice(robot_map(aps), START, EmulatorConfig())
-    hub = HubDevice(dev.simulator, robot_map(aps), HubEmulatorConfig(), steps_sim=False)
-    lock = threading.Lock()
-    with (
-        DeviceServer(dev, port=0, lock=lock) as robot_srv,
-        DeviceServer(hub, port=0, lock=lock, name="hub") as hub_srv,
-        console(
+    args = emulated_robot(tmp_path, "--hub-tcp", "0", access_points=aps)
+    with emulator_process(args, tmp_path / "emulator.log", labels=("p3at", "hub")) as child:
+        with console(
             tmp_path,
-            robot_url=robot_srv.url,
-            hub_url=hub_srv.url,
+            robot_url=child.urls["p3at"],
+            hub_url=child.urls["hub"],
             hard_iron="0.0981,-1.5143,1.1018",  # the emulated hub's magnetometer offset
             access_points=aps,
-        ) as client,
-    ):
-        st = wait_for(client, lambda s: s["pose_est"] is not None and s["attitude_est"], 5.0)
-        assert st["link"]["hub"]["state"] == "connected"
-        st = _run_to_the_end(client, timeout_s=90.0)
-        with lock:
-            true = dev.true_pose
-        est = st["pose_est"]
-        # The navigator drove on the estimate: it stopped where the estimate met the goal.
-        assert math.hypot(est["x_m"] - GOAL_XY_M[0], est["y_m"] - GOAL_XY_M[1]) < 0.5
-        assert math.hypot(est["x_m"] - true.x_m, est["y_m"] - true.y_m) < 0.3
-        heading_error = math.remainder(est["heading_rad"] - true.heading_rad, math.tau)
-        assert abs(heading_error) < 0.1
+        ) as client:
+            st = wait_for(client, lambda s: s["pose_est"] is not None and s["attitude_est"], 5.0)
+            assert st["link"]["hub"]["state"] == "connected"
+            assert client.post("/api/run/start", headers=AUTH).status_code == 200
+            st = wait_for(client, lambda s: s["run_state"] == "finished", 90.0)
+            rest = wait_for(client, standing, 5.0)
+        child.stop()
+        true = child.report()["true_pose"]
+    est = st["pose_est"]
+    # The navigator drove on the estimate: it stopped where the estimate met the goal.
+    assert math.hypot(est["x_m"] - GOAL_XY_M[0], est["y_m"] - GOAL_XY_M[1]) < 0.5
+    est = rest["pose_est"]
+    assert math.hypot(est["x_m"] - true["x_m"], est["y_m"] - true["y_m"]) < 0.3
+    heading_error = math.remainder(est["heading_rad"] - true["heading_rad"], math.tau)
+    assert abs(heading_error) < 0.1
 
 
 def test_a_silent_robot_stops_the_run_and_the_console_says_so(
     tmp_path: Path, emulator: DeviceServer[P3ATDevice]
 ) -> None:
+    """In this process: the fault is a robot that stops sending while it still obeys and
+    records commands (a stopped child would do neither), and the test reads what it heard
+    and its motion."""
     with console(tmp_path, emulator.url) as client:
         wait_for(client, lambda s: s["link"]["state"] == "connected", 3.0)
         assert client.post("/api/run/start", headers=AUTH).status_code == 200
