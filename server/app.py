@@ -30,6 +30,7 @@ from core.atomic import remove_stray_temp_files
 from core.bench.runner import default_maps_dir
 from core.drivers.backend import P3ATRobot
 from core.maps import Map, MapFormatError, load_map
+from core.plan import make_controller
 from core.robots import load_robot, robot_names
 from server.api.responses import errors, install_error_handlers
 from server.api.routes import lease, maps, mode, params, run, state, tuning, world
@@ -130,9 +131,15 @@ def create_app(settings: Settings) -> FastAPI:
             "--robot p3at)"
         )
     _remove_stray_temp_files(settings)
+    robot = load_robot(robot_name)
+    if settings.backend == "p3at":
+        # Load the navigator's compiled kernels before the link is up: that takes about a
+        # second of CPU on a cold start, which would starve the driver's reader thread while
+        # its SIP watchdog (0.5 s) already runs.
+        make_controller(settings.controller, robot, settings.planner).reset(world_map)
     hardware = connect_hardware(settings)
     try:
-        session = RobotSession(settings, world_map, load_robot(robot_name), hardware)
+        session = RobotSession(settings, world_map, robot, hardware)
     except BaseException:
         if hardware is not None:
             hardware.close()
