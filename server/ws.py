@@ -34,6 +34,9 @@ import json
 import logging
 import math
 import time
+import weakref
+from collections import OrderedDict
+from typing import TypeVar
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
@@ -60,10 +63,74 @@ def _world(session: RobotSession) -> dict[str, object]:
     return {"type": "world", "map_version": session.map_version, "map": map_to_dict(session.map)}
 
 
+class _Fanout:
+    """What every viewer of a session would build from the same states, built once.
+
+    Most viewers send the same step (from the state they last sent to the newest): the
+    delta's JSON, the grid frame and the world message are the same bytes for all of them,
+    so fifty viewers cost about one. Keyed by sequence numbers (a grid frame is the one
+    taken with the state of that ``seq``); a few recent steps are kept.
+    """
+
+    _KEEP = 8
+
+    def __init__(self) -> None:
+        self._deltas: OrderedDict[tuple[int, int], str] = OrderedDict()
+        self._grids: OrderedDict[tuple[int, int], bytes | None] = OrderedDict()
+        self._world: tuple[int, str] | None = None
+
+    def _keep(self, cache: OrderedDict[tuple[int, int], _V], key: tuple[int, int], value: _V) -> _V:
+        cache[key] = value
+        if len(cache) > self._KEEP:
+            cache.popitem(last=False)
+        return value
+
+    def delta_text(self, last: dict[str, object], state: dict[str, object]) -> str:
+        key = (_seq(last), _seq(state))
+        text = self._deltas.get(key)
+        if text is None:
+            changes = {k: v for k, v in state.items() if last.get(k) != v}
+            message = {
+                "type": "delta",
+                "seq": state["seq"],
+                "stamp_unix_s": state["stamp_unix_s"],
+                "changes": changes,
+            }
+            text = self._keep(self._deltas, key, json.dumps(message, allow_nan=False))
+        return text
+
+    def grid_bytes(
+        self, last: GridFrame | None, last_seq: int, grid: GridFrame, seq: int
+    ) -> bytes | None:
+        key = (last_seq, seq)
+        if key in self._grids:
+            return self._grids[key]
+        return self._keep(self._grids, key, encode_delta(last, grid))
+
+    def world_text(self, session: RobotSession) -> str:
+        if self._world is None or self._world[0] != session.map_version:
+            self._world = (session.map_version, json.dumps(_world(session), allow_nan=False))
+        return self._world[1]
+
+
+_V = TypeVar("_V")
+_fanouts: weakref.WeakKeyDictionary[RobotSession, _Fanout] = weakref.WeakKeyDictionary()
+
+
+def _seq(state: dict[str, object]) -> int:
+    return int(str(state["seq"]))
+
+
+def _snapshot(session: RobotSession) -> tuple[dict[str, object], GridFrame | None]:
+    """The state and the grid of the same cycle (the control thread runs beside us)."""
+    with session.lock:
+        return session.state(), session.grid_frame()
+
+
 async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float) -> None:
     period = 1.0 / rate_hz
-    state = session.state()
-    grid = session.grid_frame()
+    fanout = _fanouts.setdefault(session, _Fanout())
+    state, grid = _snapshot(session)
     await ws.send_text(
         json.dumps(
             {
@@ -76,37 +143,29 @@ async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float) -> None:
         )
     )
     last_grid: GridFrame | None = grid
+    last_grid_seq = _seq(state)
     if grid is not None:
         await ws.send_bytes(encode_full(grid))
     last_state = state
     last_map = session.map_version
     last_sent = time.monotonic()
     while True:
-        await session.wait_newer(int(str(last_state["seq"])), timeout_s=1.0)
+        await session.wait_newer(_seq(last_state), timeout_s=1.0)
         wait = last_sent + period - time.monotonic()
         if wait > 0:
             await asyncio.sleep(wait)
-        # State and grid are taken together (no await between) so they match.
-        state = session.state()
+        state, grid = _snapshot(session)
         if state["seq"] == last_state["seq"]:
             continue
-        grid = session.grid_frame()
         if session.map_version != last_map:
             last_map = session.map_version
-            await ws.send_text(json.dumps(_world(session), allow_nan=False))
+            await ws.send_text(fanout.world_text(session))
         if grid is not None:
-            data = encode_delta(last_grid, grid)
+            data = fanout.grid_bytes(last_grid, last_grid_seq, grid, _seq(state))
             if data is not None:
                 await ws.send_bytes(data)
-            last_grid = grid
-        changes = {k: v for k, v in state.items() if last_state.get(k) != v}
-        message = {
-            "type": "delta",
-            "seq": state["seq"],
-            "stamp_unix_s": state["stamp_unix_s"],
-            "changes": changes,
-        }
-        await ws.send_text(json.dumps(message, allow_nan=False))
+            last_grid, last_grid_seq = grid, _seq(state)
+        await ws.send_text(fanout.delta_text(last_state, state))
         last_state = state
         last_sent = time.monotonic()
 
