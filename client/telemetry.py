@@ -13,6 +13,7 @@ a blocked read then ends the iteration), or leave the ``with`` block.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from collections.abc import Iterator
@@ -167,15 +168,22 @@ class Telemetry:
                 self._state = dict(msg["state"])
                 self.world = WorldMsg.model_validate(msg["world"])
                 self.last_changes = frozenset(self._state)
-                return self._parse_state()
+                return self._acknowledged(self._parse_state())
             if kind == "delta":
                 changes = msg.get("changes", {})
                 self._state.update(changes)
                 self.last_changes = frozenset(changes)
-                return self._parse_state()
+                return self._acknowledged(self._parse_state())
             if kind == "world":
                 self.world = WorldMsg.model_validate(msg)
             # pong and anything newer: nothing to yield
+
+    def _acknowledged(self, state: StateOut) -> StateOut:
+        """Tell the server this state was taken: a reader slower than the stream then gets
+        the newest state when it asks again, not a backlog (``server.ws``)."""
+        with contextlib.suppress(ConnectionClosed):
+            self._ws.send(json.dumps({"type": "ack", "seq": state.seq}))
+        return state
 
     def next_state(self, timeout_s: float | None = None) -> StateOut:
         """The next state (the snapshot first). Raises :class:`TelemetryTimeoutError` after

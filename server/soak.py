@@ -11,7 +11,8 @@ the numbers are the console's and not the harness's. Three kinds of client load 
 - **viewers** (websocket clients, ``viewers`` of them): most read every message; a share
   (``slow_share``) are slow readers that pause ``slow_read_s`` between messages; another
   share (``reconnect_share``) drop their connection every ``reconnect_every_s`` and open a
-  new one.
+  new one. Every viewer acknowledges each state it has handled, as the console's page does
+  (:mod:`server.ws`).
 
 Measured after ``warmup_s``: the control loop's jitter (each paced cycle's wall interval
 minus the period, in ms: p50/p99/max of its magnitude), the telemetry latency of the

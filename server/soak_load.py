@@ -73,9 +73,16 @@ async def _viewer(
                     now_unix = time.time()
                     if kind == "slow":
                         await asyncio.sleep(p.slow_read_s)
-                    if time.monotonic() < warm_until or isinstance(msg, bytes):
+                    if isinstance(msg, bytes):
                         continue
                     data = json.loads(msg)
+                    seq = data.get("state", data).get("seq")
+                    if data.get("type") in ("snapshot", "delta") and isinstance(seq, int):
+                        # As the console's page does: the server then sends a slow reader
+                        # the newest state when it catches up, not a backlog.
+                        await ws.send(json.dumps({"type": "ack", "seq": seq}))
+                    if time.monotonic() < warm_until:
+                        continue
                     if data.get("type") == "delta" and kind == "prompt":
                         with lock:
                             tally.messages += 1

@@ -24,6 +24,15 @@ otherwise null); anything else, binary messages and messages longer than
 token and lease are checked): the first such message of a connection is answered with
 ``{"type": "error", "detail"}`` and logged in one line. :func:`reply_to_client` is that
 parser.
+
+Acknowledgements (optional flow control): a client may send ``{"type": "ack", "seq": N}``
+when it has handled the snapshot or delta of ``seq`` N. From its first ack on, the server
+keeps at most :data:`ACK_WINDOW` deltas unacknowledged on that connection and sends the
+newest state once the client catches up, so a slow reader (a busy browser tab, a weak
+link) gets fewer, fresh states, never a backlog: with a backlog its answers to the
+keep-alive pings would queue behind minutes of stale messages and the server would drop
+it. The console's page and the Python client acknowledge; a client that never does is
+served as before.
 """
 
 from __future__ import annotations
@@ -35,7 +44,7 @@ import logging
 import math
 import time
 import weakref
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from typing import TypeVar
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
@@ -46,11 +55,13 @@ from server.grid_codec import GridFrame, encode_delta, encode_full
 from server.session import RobotSession
 from server.settings import Settings
 
-__all__ = ["PROTOCOL", "router"]
+__all__ = ["ACK_WINDOW", "PROTOCOL", "acknowledged_seq", "router"]
 
 PROTOCOL = "nfnav.v1"
 MAX_CLIENT_MESSAGE_CHARS = 4096
 """Client messages longer than this are ignored unread (a ping is about 40 characters)."""
+ACK_WINDOW = 2
+"""Deltas a client that acknowledges may have unacknowledged at once."""
 MAX_PING_T_CHARS = 256
 """A ping's ``t`` string is echoed up to this length (longer: null)."""
 _JS_SAFE_INT = 2**53  # integers beyond it lose precision in the browser
@@ -127,7 +138,51 @@ def _snapshot(session: RobotSession) -> tuple[dict[str, object], GridFrame | Non
         return session.state(), session.grid_frame()
 
 
-async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float) -> None:
+class _Flow:
+    """One connection's acknowledgements (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self.active = False  # the client has acknowledged at least once
+        self.outstanding: deque[int] = deque()  # seqs sent, not yet acknowledged
+        self.changed = asyncio.Event()
+
+    def sent(self, seq: int) -> None:
+        self.outstanding.append(seq)
+        if len(self.outstanding) > 4 * ACK_WINDOW:  # a client that does not acknowledge
+            self.outstanding.popleft()
+
+    def ack(self, seq: int) -> None:
+        self.active = True
+        while self.outstanding and self.outstanding[0] <= seq:
+            self.outstanding.popleft()
+        self.changed.set()
+
+    async def room(self) -> None:
+        """Return when another delta may go out."""
+        while self.active and len(self.outstanding) >= ACK_WINDOW:
+            self.changed.clear()
+            await self.changed.wait()
+
+
+def acknowledged_seq(message: str | bytes) -> int | None:
+    """The ``seq`` of an ack message, ``None`` when the message is not one. Never raises."""
+    if not isinstance(message, str) or len(message) > MAX_CLIENT_MESSAGE_CHARS:
+        return None
+    if '"ack"' not in message:
+        return None  # cheap: most messages are acks or pings; only acks carry this
+    try:
+        msg = json.loads(message)
+    except (ValueError, RecursionError):
+        return None
+    if not isinstance(msg, dict) or msg.get("type") != "ack":
+        return None
+    seq = msg.get("seq")
+    if isinstance(seq, bool) or not isinstance(seq, int) or not 0 <= seq <= _JS_SAFE_INT:
+        return None
+    return seq
+
+
+async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float, flow: _Flow) -> None:
     period = 1.0 / rate_hz
     fanout = _fanouts.setdefault(session, _Fanout())
     state, grid = _snapshot(session)
@@ -142,6 +197,7 @@ async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float) -> None:
             allow_nan=False,
         )
     )
+    flow.sent(_seq(state))
     last_grid: GridFrame | None = grid
     last_grid_seq = _seq(state)
     if grid is not None:
@@ -150,6 +206,7 @@ async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float) -> None:
     last_map = session.map_version
     last_sent = time.monotonic()
     while True:
+        await flow.room()
         await session.wait_newer(_seq(last_state), timeout_s=1.0)
         wait = last_sent + period - time.monotonic()
         if wait > 0:
@@ -166,6 +223,7 @@ async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float) -> None:
                 await ws.send_bytes(data)
             last_grid, last_grid_seq = grid, _seq(state)
         await ws.send_text(fanout.delta_text(last_state, state))
+        flow.sent(_seq(state))
         last_state = state
         last_sent = time.monotonic()
 
@@ -200,20 +258,26 @@ def reply_to_client(message: str | bytes) -> str | None:
 
 
 IGNORED_DETAIL = (
-    'message ignored: this websocket only answers {"type": "ping"} (control goes through '
-    "the REST API, /docs); further messages it cannot use are ignored silently"
+    'message ignored: this websocket only takes {"type": "ping"} and {"type": "ack", "seq"} '
+    "(control goes through the REST API, /docs); further messages it cannot use are ignored "
+    "silently"
 )
 
 
-async def _receiver(ws: WebSocket) -> None:
-    """Answer pings. The first message it cannot use gets one error answer and one log line
-    (a viewer sending garbage is told, and cannot flood the log); the stream goes on."""
+async def _receiver(ws: WebSocket, flow: _Flow) -> None:
+    """Take acks, answer pings. The first message it cannot use gets one error answer and
+    one log line (a viewer sending garbage is told, and cannot flood the log); the stream
+    goes on."""
     told = False
     while True:
         event = await ws.receive()
         if event["type"] == "websocket.disconnect":
             return
         text = event.get("text")
+        acked = acknowledged_seq(text) if text is not None else None
+        if acked is not None:
+            flow.ack(acked)
+            continue
         reply = reply_to_client(text if text is not None else event.get("bytes") or b"")
         if reply is not None:
             await ws.send_text(reply)
@@ -246,9 +310,10 @@ async def websocket_endpoint(ws: WebSocket) -> None:
         rate = settings.ws_rate_hz
     rate = min(max(rate, 0.5), 100.0)
     await ws.accept(subprotocol=PROTOCOL)
+    flow = _Flow()
     tasks = [
-        asyncio.create_task(_sender(ws, session, rate)),
-        asyncio.create_task(_receiver(ws)),
+        asyncio.create_task(_sender(ws, session, rate, flow)),
+        asyncio.create_task(_receiver(ws, flow)),
     ]
     try:
         done, _pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)

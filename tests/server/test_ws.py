@@ -131,3 +131,48 @@ def test_ping_pong(client: TestClient) -> None:
                 assert msg["t"] == 42
                 return
         raise AssertionError("no pong")
+
+
+def _ages_of_a_slow_reader(client: TestClient, acknowledge: bool) -> list[int]:
+    """Read one delta a second (the loop runs at 10 Hz) and say how many states old each
+    was when read."""
+    with client.websocket_connect("/ws", subprotocols=["nfnav.v1"]) as ws:
+        snap = json.loads(ws.receive_text())
+        if acknowledge:
+            ws.send_text(json.dumps({"type": "ack", "seq": snap["state"]["seq"]}))
+        ages = []
+        for _ in range(4):
+            time.sleep(1.0)  # the slow reader dawdles for ten cycles
+            while True:
+                msg = ws.receive()
+                if msg.get("text") is None:
+                    continue  # a grid frame
+                data = json.loads(msg["text"])
+                if data["type"] == "delta":
+                    break
+            ages.append(client.get("/api/state").json()["seq"] - data["seq"])
+            if acknowledge:
+                ws.send_text(json.dumps({"type": "ack", "seq": data["seq"]}))
+        return ages
+
+
+def test_a_slow_reader_that_acknowledges_gets_no_growing_backlog(tmp_path: Path) -> None:
+    """Without acks each delta a slow reader reads is older than the one before (a backlog
+    builds up in the socket); with acks at most ACK_WINDOW deltas wait for it, so the age
+    stays bounded at about ACK_WINDOW reads."""
+    from server.ws import ACK_WINDOW, acknowledged_seq
+
+    assert acknowledged_seq('{"type": "ack", "seq": 7}') == 7
+    assert acknowledged_seq('{"type": "ack", "seq": -1}') is None
+    assert acknowledged_seq('{"type": "ack", "seq": true}') is None
+    assert acknowledged_seq('{"type": "ping"}') is None
+    assert acknowledged_seq(b'{"type": "ack", "seq": 1}') is None
+    with make_client(tmp_path, speed="1") as client:
+        client.post("/api/lease", json={"name": "t"}, headers=AUTH)
+        assert client.post("/api/run/start", headers=AUTH).status_code == 200
+        backlog = _ages_of_a_slow_reader(client, acknowledge=False)
+        bounded = _ages_of_a_slow_reader(client, acknowledge=True)
+    per_read = 10  # states the loop publishes while the reader dawdles
+    assert backlog[-1] > (ACK_WINDOW + 1) * per_read, backlog  # it keeps growing
+    assert bounded[-1] <= (ACK_WINDOW + 0.5) * per_read, bounded
+    assert bounded[-1] - bounded[1] <= per_read // 2, bounded  # and stops growing
