@@ -74,6 +74,8 @@ _log = logging.getLogger(__name__)
 _TRAJECTORY_POINTS = 20000
 _MAX_BATCH_WALL_S = 0.02  # at speed=max, yield to the websockets at least this often
 _CYCLE_INTERVALS = 16384  # about 27 minutes of cycles at 10 Hz
+_GIVE_WAY_S = 0.05  # longest a cycle waits for callers to take the lock first
+_GIVE_WAY_POLL_S = 0.0002
 _JOIN_TIMEOUT_S = 5.0  # a cycle, or a driver call the robot does not answer, ends by then
 
 
@@ -88,7 +90,15 @@ def _locked(
 
     @functools.wraps(method)
     def run(self: RobotSession, /, *args: _P.args, **kwargs: _P.kwargs) -> _R:
+        if threading.get_ident() == self._control_thread_id:
+            with self.lock:  # a cycle's own call (a fault stops the robot): already held
+                return method(self, *args, **kwargs)
+        # Say so before waiting: the control thread lets a waiting caller in before its next
+        # cycle. Without that, flat out it takes the lock back at once, cycle after cycle,
+        # and a busy machine can keep a REST answer waiting for seconds.
+        self._callers_waiting.set()
         with self.lock:
+            self._callers_waiting.clear()
             return method(self, *args, **kwargs)
 
     return run
@@ -160,6 +170,8 @@ class RobotSession:
         #: Held for each control cycle and by every change to the session (see the module
         #: docstring). Re-entrant: one change may call another (load_map resets).
         self.lock = threading.RLock()
+        self._callers_waiting = threading.Event()  # set while a caller waits for the lock
+        self._control_thread_id: int | None = None
         self._wake = threading.Event()  # the control thread: something changed
         self._closing = threading.Event()
         self._thread: threading.Thread | None = None
@@ -594,6 +606,7 @@ class RobotSession:
 
     def _control_thread(self) -> None:
         """The control loop: cycles until :meth:`close`; nothing it meets may end it."""
+        self._control_thread_id = threading.get_ident()
         run = self._run_on_robot if self.backend.paced_by_robot else self._run_simulation
         while not self._closing.is_set():
             try:
@@ -607,6 +620,9 @@ class RobotSession:
                 self._closing.wait(self.settings.control_period_s)
 
     def _cycle_locked(self) -> None:
+        give_way_until = time.monotonic() + _GIVE_WAY_S
+        while self._callers_waiting.is_set() and time.monotonic() < give_way_until:
+            time.sleep(_GIVE_WAY_POLL_S)  # a REST handler or a viewer goes first
         with self.lock:
             self._guarded_cycle()
 
