@@ -38,6 +38,8 @@ from client.models import (
     Ok,
     ParamsOut,
     PlannerOut,
+    RecordingList,
+    RecordOut,
     RunOut,
     RunResult,
     SessionOut,
@@ -536,6 +538,31 @@ class Client:
         finally:
             if self.get_lease().you_hold_it:
                 self.release_lease()
+
+    # -- recording --------------------------------------------------------------------------
+    def get_record(self) -> RecordOut:
+        """Whether a recording runs: its file, bytes, messages, dropped frames, since when."""
+        return self._model("get_record", RecordOut)
+
+    def start_record(self, name: str | None = None) -> RecordOut:
+        """Record every cycle and event to ``name``.mcap in the server's record folder
+        (default name: the UTC date and time, the map and the controller)."""
+        return self._model("start_record", RecordOut, query={"name": name})
+
+    def stop_record(self) -> RecordOut:
+        """Close the recording; ``last_file`` of the answer names it."""
+        return self._model("stop_record", RecordOut)
+
+    def list_recordings(self) -> RecordingList:
+        """The recordings of the server's record folder, newest first."""
+        return self._model("list_recordings", RecordingList)
+
+    def download_recording(self, name: str, dest: str | Path | None = None) -> bytes:
+        """One recording's MCAP file (written to ``dest`` too, when given)."""
+        data = self._send("download_recording", path={"name": name}).content
+        if dest is not None:
+            Path(dest).write_bytes(data)
+        return data
 
     # -- streams ----------------------------------------------------------------------------
     def telemetry(self, *, rate_hz: float | None = None, open_timeout_s: float = 10.0) -> Telemetry:

@@ -32,6 +32,8 @@ from server.schemas import (
     ParamsOut,
     PlannerIn,
     PlannerOut,
+    RecordingList,
+    RecordOut,
     RunOut,
     SessionOut,
     SpeedIn,
@@ -117,6 +119,12 @@ ROUTES: dict[str, Route] = {
     "acquire_lease": Route("POST", "/api/lease", body=LeaseIn, response=LeaseOut),
     "take_over_lease": Route("POST", "/api/lease/takeover", body=LeaseIn, response=LeaseOut),
     "release_lease": Route("DELETE", "/api/lease", response=LeaseOut),
+    # recording
+    "get_record": Route("GET", "/api/record", response=RecordOut),
+    "start_record": Route("POST", "/api/record/start", response=RecordOut, query=("name",)),
+    "stop_record": Route("POST", "/api/record/stop", response=RecordOut),
+    "list_recordings": Route("GET", "/api/recordings", response=RecordingList),
+    "download_recording": Route("GET", "/api/recordings/{name}"),
 }
 
 #: (method, path) of server operations the client does not wrap, with the reason.

@@ -92,6 +92,8 @@ def make_fuzz_app(maps_dir: Path, **flags: object) -> FastAPI:
         "token": TOKEN,
         "speed": "max",
         "maps_dir": str(maps_dir),
+        # Recordings the fuzzer starts stay beside its maps (not in a temporary folder).
+        "record_dir": str(maps_dir / "recordings"),
         "lease_rate_per_s": 1e6,
         "lease_burst": 1_000_000,
     }

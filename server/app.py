@@ -9,6 +9,9 @@ oversized bodies) becomes ``{"type": "error", "detail": ...}`` with its status c
 headers, Host check, body limit, CORS only when origins are configured, the 500 of an
 unhandled exception) wrap the app. At start, temporary files that interrupted saves left in
 the maps and data folders are removed.
+With ``settings.foxglove_port`` the live Foxglove server (:mod:`server.foxglove_live`) starts
+here, on loopback, and is fed by the session's recording hub; with ``settings.record_dir``
+the record folder is made (or refused) here.
 With ``settings.viser`` the 3D view (:mod:`server.viser_view`) runs for the app's lifetime
 too. The built web client (``server/web_dist``, built from ``web/``), when
 present, is served at ``/``.
@@ -17,6 +20,7 @@ present, is served at ``/``.
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from importlib import resources
@@ -33,8 +37,9 @@ from core.maps import Map, MapFormatError, load_map
 from core.plan import make_controller
 from core.robots import load_robot, robot_names
 from server.api.responses import errors, install_error_handlers
-from server.api.routes import lease, maps, mode, params, run, state, tuning, world
+from server.api.routes import lease, maps, mode, params, record, run, state, tuning, world
 from server.api.security import RateLimiter, install_security
+from server.foxglove_live import LiveFoxglove, LiveFoxgloveError
 from server.maps_store import MapStore
 from server.page import mount_page
 from server.session import RobotSession
@@ -101,11 +106,27 @@ def _remove_stray_temp_files(settings: Settings) -> None:
         )
 
 
+def _check_record_dir(settings: Settings) -> None:
+    """Make the record folder (``--record DIR``, ``--record-dir DIR``) or say why not."""
+    folder = settings.record_dir
+    if folder is None:
+        return
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SettingsError(
+            f"record folder {folder}: cannot create it ({exc.strerror or exc}); give a "
+            "writable folder"
+        ) from None
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        raise SettingsError(f"record folder {folder}: not a writable folder; give another")
+
+
 def _add_routes(app: FastAPI) -> None:
     # The Host check (400) and the body limit (413: a bodyless route too, when a client sends
     # a body anyway) answer on every route before it runs, so every operation declares them.
     everywhere = errors(400, 413)
-    for module in (run, mode, world, maps, params, tuning, state, lease):
+    for module in (run, mode, world, maps, params, tuning, state, lease, record):
         app.include_router(module.router, responses=everywhere)
     app.include_router(ws_router)
     app.include_router(view3d_router, responses=everywhere)
@@ -131,6 +152,7 @@ def create_app(settings: Settings) -> FastAPI:
             "--robot p3at)"
         )
     _remove_stray_temp_files(settings)
+    _check_record_dir(settings)
     robot = load_robot(robot_name)
     if settings.backend == "p3at":
         # Load the navigator's compiled kernels before the link is up: that takes about a
@@ -144,6 +166,14 @@ def create_app(settings: Settings) -> FastAPI:
         if hardware is not None:
             hardware.close()
         raise
+    if settings.foxglove_port is not None:
+        try:
+            live = LiveFoxglove(robot, port=settings.foxglove_port, name=f"nfnav {world_map.name}")
+        except LiveFoxgloveError as exc:
+            if hardware is not None:
+                hardware.close()
+            raise SettingsError(str(exc)) from None
+        session.recording.attach_live(live, session.map, session.backend.time_s)
     view = ViserView(session, ViewParams(port=settings.viser_port)) if settings.viser else None
 
     @asynccontextmanager

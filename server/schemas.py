@@ -38,6 +38,9 @@ __all__ = [
     "ParamsOut",
     "PlannerIn",
     "PlannerOut",
+    "RecordOut",
+    "RecordingList",
+    "RecordingSummary",
     "RunOut",
     "SessionOut",
     "SpeedIn",
@@ -345,3 +348,46 @@ class SessionOut(_Model):
     # The 3D view through the console's address ("/view3d/"; add ?token=T from another
     # machine), or null when it is off.
     viser_url: str | None = None
+
+
+class RecordOut(_Model):
+    """The recording (``GET /api/record``, and the answer of start and stop): the state's
+    ``record`` fields, plus where the files go and what recording costs the loop."""
+
+    type: Literal["record"] = "record"
+    recording: bool
+    file: str | None = Field(description="the file being written (its name in the folder)")
+    folder: str | None = Field(description="the record folder (null until one is needed)")
+    auto: bool = Field(description="every run is recorded (nfnav serve --record DIR)")
+    bytes: int = Field(description="bytes on disk so far (updated about once a second)")
+    messages: int
+    dropped_frames: int = Field(description="frames the writer fell too far behind to take")
+    since_unix_s: float | None
+    elapsed_s: float | None
+    error: str = Field(description="why the last recording stopped early or did not start")
+    last_file: str | None = Field(description="the last finished recording (to download)")
+    foxglove_url: str | None = Field(
+        description="the live Foxglove WebSocket server (loopback only), null when off"
+    )
+    control_thread_us_median: float | None = Field(
+        description="µs per cycle the control thread spends on the frame (explain, grid copy)"
+    )
+    control_thread_us_p99: float | None
+    writer_us_median: float | None = Field(
+        description="µs per frame on the writer thread (encoding, the file, Foxglove)"
+    )
+    writer_us_p99: float | None
+
+
+class RecordingSummary(_Model):
+    type: Literal["recording"] = "recording"
+    name: str = Field(examples=["2026-12-18T04-05-00_cluttered_bbfh.mcap"])
+    bytes: int
+    modified_unix_s: float
+    recording: bool = Field(description="being written now (download it once stopped)")
+
+
+class RecordingList(_Model):
+    type: Literal["recording_list"] = "recording_list"
+    folder: str | None
+    recordings: list[RecordingSummary] = Field(description="newest first")

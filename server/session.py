@@ -11,6 +11,15 @@ latest teleop command, or stop when none came for ``teleop_deadman_s`` of wall t
 Stop and e-stop need no lease: they set mode ``stop`` at once (e-stop also pauses).
 ``stop_reason`` says why the robot is stopped (empty while it may move).
 
+Recording (:mod:`server.recording`): ``recording`` is the session's :class:`RecordHub`.
+While a file is recorded or the live Foxglove server runs, each cycle builds a frame (the
+poses before the command acted, as :func:`core.record.frame_from_cycle` expects) and hands
+it to the hub's writer thread; operator actions become events with who did them (the
+client's name, or the lease holder's display name), and so do the loop's own (faults, a
+lost link, the goal). With ``Settings.record_runs`` every run is recorded: a recording
+begins when the clock starts (start, teleop, a single step) and nothing is recorded, and
+ends when the run finishes or is reset. A recorder problem never reaches the loop.
+
 Threads: the control loop runs in a thread of its own, so its pace does not depend on how
 busy the event loop is (fifty viewers' sends, a map import); a slow cycle cannot delay the
 REST answers either; a re-plan in real time runs on the planner's worker thread
@@ -34,14 +43,18 @@ import functools
 import logging
 import math
 import sys
+import tempfile
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import replace
+from pathlib import Path
 from typing import Concatenate, ParamSpec, TypeVar
 
+import server
 from core.drivers.backend import P3ATRobot
+from core.loc.localiser import Estimate
 from core.loop import ComponentFault, Cycle
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
@@ -49,6 +62,7 @@ from core.nav.registry import controller_names
 from core.nav.sonar_grid import SonarGridUpdater
 from core.plan import PLANNER_MODES, PlannedNavigator, PlannerMode, make_controller, make_planned
 from core.plan.navigator import behaviour_lock, local_controller
+from core.record import LocaliserTap, RecordingError, frame_from_cycle
 from core.robots import RobotSpec
 from core.types import Command, Pose2D
 from server.backends import Backend, CycleLoop
@@ -57,6 +71,7 @@ from server.backends.sim import SimBackend
 from server.errors import InvalidInputError, NotAllowedError
 from server.grid_codec import GridFrame, quantise
 from server.lease import Lease
+from server.recording import RecordHub, auto_file_name, file_name_for, recording_name_problem
 from server.settings import Settings
 from server.telemetry import build_state
 from server.tuning import Tuning
@@ -78,6 +93,9 @@ _GIVE_WAY_S = 0.05  # longest a cycle waits for callers to take the lock first
 _GIVE_WAY_POLL_S = 0.0002
 _JOIN_TIMEOUT_S = 5.0  # a cycle, or a driver call the robot does not answer, ends by then
 
+
+#: The simulator's true pose, the estimate and the odometry before a cycle acts.
+_Before = tuple[Pose2D, Estimate | None, Pose2D | None]
 
 _P = ParamSpec("_P")
 _R = TypeVar("_R")
@@ -185,6 +203,17 @@ class RobotSession:
         #: Wall-clock seconds between consecutive paced cycles of a running simulation
         #: (the loop's jitter is their spread around the period; ``bench-server --soak``).
         self.cycle_intervals_s: deque[float] = deque(maxlen=_CYCLE_INTERVALS)
+        #: The recording and the live Foxglove feed (:mod:`server.recording`).
+        self.recording = RecordHub(
+            queue_frames=settings.record_queue_frames,
+            health_period_s=settings.record_health_period_s,
+            on_change=self._touch_from_thread,
+        )
+        self._record_tmp: Path | None = None  # the record folder made when none is set
+        self._tap: LocaliserTap | None = None  # keeps the IMU and RSSI readings for frames
+        self._teleop_burst_by: str | None = None  # who drives the teleop burst under way
+        self._link_state: object = None  # the robot link's state the last frame saw
+        self._explain_cache: tuple[int, Navigator, Mapping[str, object]] | None = None
         # With a data folder, the parameters saved by the last run apply from the start.
         self.tuning.restore(self)
 
@@ -261,6 +290,15 @@ class RobotSession:
             with contextlib.suppress(RuntimeError):  # the event loop has closed
                 loop.call_soon_threadsafe(self._publish)
 
+    def _touch_from_thread(self) -> None:
+        """:meth:`touch` later, on the event loop (for threads that must not wait for the
+        session's lock: the record writer)."""
+        loop = self._event_loop
+        if loop is None:
+            return
+        with contextlib.suppress(RuntimeError):  # the event loop has closed
+            loop.call_soon_threadsafe(self.touch)
+
     def _publish(self) -> None:
         """Wake every websocket sender waiting for a newer state, then arm a fresh event."""
         self._publish_pending = False
@@ -285,26 +323,31 @@ class RobotSession:
         self.stop_reason = ""
 
     @_locked
-    def start_run(self) -> None:
+    def start_run(self, *, who: str | None = None) -> None:
         if self.goal is None and self.mode == "stop":
             raise NotAllowedError("the map has no goal: set one with PUT /api/world/goal")
         self._release()
+        before = self.mode
         if self.mode == "stop":
             self.mode = "auto"  # "start" means: let the navigator drive
+        self._begin_run_recording(who)
         self.run_state = "running"
         self._overrun_grace = True
+        switched = f" (mode {before} -> auto)" if before != self.mode else ""
+        self.mark("run", "start" + switched, who)
         self.touch()
 
     @_locked
-    def pause(self) -> None:
+    def pause(self, *, who: str | None = None) -> None:
         if self.run_state == "running":
             self.run_state = "paused"
             if self.hardware:
                 self._halt("paused")
+            self.mark("run", "pause", who)
         self.touch()
 
     @_locked
-    def step_once(self) -> None:
+    def step_once(self, *, who: str | None = None) -> None:
         if self.hardware:
             raise NotAllowedError(
                 "single steps are for the simulator: a robot moves in real time "
@@ -312,14 +355,20 @@ class RobotSession:
             )
         if self.run_state == "running":
             raise NotAllowedError("the run is going: pause it before single-stepping")
+        if self.run_state in ("idle", "finished"):
+            self._begin_run_recording(who)
+        self.mark("run", "step", who)
         self._guarded_cycle()
         if self.run_state == "idle":
             self.run_state = "paused"
 
     @_locked
-    def reset(self) -> None:
+    def reset(self, *, who: str | None = None) -> None:
+        self.mark("run", "reset", who)
+        self._end_run_recording("the run was reset", who)
         self.run_state = "idle"
         self.mode = "stop"
+        self._teleop_burst_by = None
         self._halt("reset")
         self.backend.reset(self._start_pose())
         self.navigator.reset(self.map)
@@ -329,52 +378,63 @@ class RobotSession:
         self.touch()
 
     @_locked
-    def stop(self, reason: str = "stopped by the operator") -> None:
+    def stop(self, reason: str = "stopped by the operator", *, who: str | None = None) -> None:
         """Stop now: from any client, no lease needed. The next cycle sends stop."""
         self.mode = "stop"
         self._teleop = Command.stop()
+        self._teleop_burst_by = None
         self._halt(reason)
+        if who is not None:  # an operator's stop (a fault marks its own event)
+            self.mark("stop", reason, who)
         self.touch()
 
     @_locked
-    def estop(self) -> None:
+    def estop(self, *, who: str | None = None) -> None:
         """E-stop: the robot gets E_STOP at once (the simulator halts), the run pauses."""
         self.mode = "stop"
         self._teleop = Command.stop()
+        self._teleop_burst_by = None
         self.stop_reason = "emergency stop"
         self.backend.e_stop(self.stop_reason)
         if self.run_state == "running":
             self.run_state = "paused"
+        self.mark("estop", "emergency stop", who, warning=True)
         self.touch()
 
     @_locked
-    def set_speed(self, factor: float | None) -> None:
+    def set_speed(self, factor: float | None, *, who: str | None = None) -> None:
         if self.hardware and factor != 1.0:
             raise NotAllowedError(
                 "a robot runs in real time: the speed factor is a simulator setting"
             )
         self.speed_factor = factor
+        self.mark("speed", "max" if factor is None else f"{factor:g}x real time", who)
         self.touch()
 
     @_locked
-    def set_controller(self, name: str) -> None:
+    def set_controller(self, name: str, *, who: str | None = None) -> None:
         if name not in controller_names():
             raise InvalidInputError(
                 f"controller {name!r}: choose one of {', '.join(controller_names())}"
             )
+        before = self.controller
         self.navigator = make_controller(name, self.robot, self.planner)
         self.navigator.reset(self.map)
         self.controller = name
         self._rewire()
+        if who is not None:
+            self.mark("controller", f"{before} -> {name}", who)
         self.touch()
 
     @_locked
-    def set_planner(self, name: str) -> None:
+    def set_planner(self, name: str, *, who: str | None = None) -> None:
         """Switch the planning layer live (none / grid / map); the run goes on."""
         if name not in PLANNER_MODES:
             raise InvalidInputError(f"planner {name!r}: choose one of {', '.join(PLANNER_MODES)}")
+        before = self.planner
         self.planner = name
         self.set_controller(self.controller)
+        self.mark("planner", f"{before} -> {name}", who)
 
     @_locked
     def install_navigator(self, navigator: Navigator) -> None:
@@ -404,7 +464,7 @@ class RobotSession:
         self._rewire()
 
     @_locked
-    def set_mode(self, mode: str) -> None:
+    def set_mode(self, mode: str, *, who: str | None = None) -> None:
         lock = behaviour_lock(self.navigator)
         if mode.startswith("lock:"):
             behaviour = mode.removeprefix("lock:")
@@ -428,13 +488,17 @@ class RobotSession:
             self._release()
         if callable(lock):
             lock(mode.removeprefix("lock:") if mode.startswith("lock:") else None)
-        self.mode = mode
+        before, self.mode = self.mode, mode
+        self._teleop_burst_by = None
         if mode == "teleop":
             self._teleop, self._teleop_wall_s = Command.stop(), -math.inf
+        self.mark("mode", f"{before} -> {mode}", who)
         self.touch()
 
     @_locked
-    def teleop(self, speed_mps: float, turn_rate_radps: float) -> Command:
+    def teleop(
+        self, speed_mps: float, turn_rate_radps: float, *, who: str | None = None
+    ) -> Command:
         if self.mode != "teleop":
             raise NotAllowedError(f"mode is {self.mode!r}: switch to teleop first (PUT /api/mode)")
         r = self.robot
@@ -445,14 +509,26 @@ class RobotSession:
         if self.run_state != "running":
             # Driving by hand needs the clock to move (after an e-stop the operator has
             # chosen teleop again on purpose).
+            if self.run_state in ("idle", "finished"):
+                self._begin_run_recording(who)
             self.run_state = "running"
+        if self._teleop_burst_by is None:
+            # One event per burst: the first command after a pause longer than the deadman.
+            self._teleop_burst_by = who or "anonymous"
+            self.mark("teleop", f"started ({v:.2f} m/s, {w:.2f} rad/s)", who)
         self.touch()
         return self._teleop
 
     # -- the live map -----------------------------------------------------------------------
+    def _map_changed(self) -> None:
+        self.recording.map_changed(self.map, self.backend.time_s)
+
     @_locked
-    def set_map(self, world_map: Map, *, new_goal: bool = False) -> None:
-        """Replace the live map; the simulator and the loop see it from the next cycle."""
+    def set_map(
+        self, world_map: Map, *, new_goal: bool = False, who: str | None = None, what: str = ""
+    ) -> None:
+        """Replace the live map; the simulator and the loop see it from the next cycle.
+        ``what`` describes the edit for the recording (``obstacle o3 removed``)."""
         self.map = with_obstacle_ids(world_map)
         self.map_version += 1
         self.backend.set_map(self.map)
@@ -464,22 +540,27 @@ class RobotSession:
             self.navigator.reset(self.map)
             if self.run_state == "finished":
                 self.run_state = "paused"
+        self.mark("map_edit", what or "map edited", who)
+        self._map_changed()
         self.touch()
 
     @_locked
-    def load_map(self, world_map: Map) -> None:
+    def load_map(self, world_map: Map, *, who: str | None = None) -> None:
         """Switch to another map: a fresh run at its first start (a robot is taken to stand
         there: its odometry is re-anchored)."""
+        self.mark("map", f"loaded {world_map.name}", who)
+        self._end_run_recording(f"another map was loaded ({world_map.name})", who)
         self.map = with_obstacle_ids(world_map)
         self.map_version += 1
         self.start, self.goal = _start_goal(self.map)
         self.backend.load_map(self.map, self._start_pose())
         self.navigator.reset(self.map)
         self._rewire()
-        self.reset()
+        self.reset(who=who)
+        self._map_changed()
 
     @_locked
-    def set_start(self, start: StartPose) -> None:
+    def set_start(self, start: StartPose, *, who: str | None = None) -> None:
         """The start of the next run; a robot is taken to stand there now (its odometry is
         re-anchored and the localiser restarts) whatever the run state."""
         self.start = start
@@ -488,7 +569,148 @@ class RobotSession:
         if self.hardware or self.run_state == "idle":
             self.backend.place(self._start_pose())
             self._rewire()
+        self.mark(
+            "map_edit",
+            f"start moved to ({start.x_m:.2f}, {start.y_m:.2f}) m, heading "
+            f"{start.heading_rad:.2f} rad",
+            who,
+        )
+        self._map_changed()
         self.touch()
+
+    # -- recording --------------------------------------------------------------------------
+    def mark(self, kind: str, detail: str, who: str | None, *, warning: bool = False) -> None:
+        """An event for the recording and the live Foxglove server (nothing when neither
+        runs): ``kind`` (run, mode, teleop, map_edit, params ...), words for a person,
+        and who did it."""
+        self.recording.event(kind, detail, who, self.backend.time_s, warning=warning)
+
+    def record_folder(self, *, create: bool = False) -> Path | None:
+        """Where recordings go: ``Settings.record_dir``, else ``<data_dir>/recordings``,
+        else a temporary folder made at the first recording (None before it)."""
+        s = self.settings
+        folder = s.record_dir or (s.data_dir / "recordings" if s.data_dir is not None else None)
+        if folder is None:
+            if self._record_tmp is None and create:
+                self._record_tmp = Path(tempfile.mkdtemp(prefix="nfnav-recordings-"))
+                _log.info(
+                    "recordings go to %s (temporary: give --record-dir DIR to keep them)",
+                    self._record_tmp,
+                )
+            folder = self._record_tmp
+        if folder is not None and create:
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise NotAllowedError(
+                    f"cannot create the record folder {folder}: {exc.strerror or exc}; give a "
+                    "writable folder with --record-dir DIR (or --record DIR)"
+                ) from None
+        return folder
+
+    def _record_meta(self, who: str | None, auto: bool) -> dict[str, object]:
+        s = self.settings
+        goal = self.goal
+        return {
+            "command": "serve",
+            "nfnav_version": server.__version__,
+            "map": self.map.name,
+            "map_version": self.map_version,
+            "backend": self.backend.kind,
+            "controller": self.controller,
+            "planner": self.planner,
+            "sensors": s.sensors,
+            "noise": self.noise_spec,
+            "seed": s.seed,
+            "localiser": self.backend.has_localiser,
+            "speed": "max" if self.speed_factor is None else f"{self.speed_factor:g}",
+            "run_state": self.run_state,
+            "mode": self.mode,
+            "start": {
+                "name": self.start.name,
+                "x_m": self.start.x_m,
+                "y_m": self.start.y_m,
+                "heading_rad": self.start.heading_rad,
+            },
+            "goal": None if goal is None else {"name": goal.name, "x_m": goal.x_m, "y_m": goal.y_m},
+            "started_by": who,
+            "auto": auto,
+            "sim_time_at_start_s": self.backend.time_s,
+        }
+
+    @_locked
+    def start_recording(
+        self, name: str | None = None, *, who: str | None = None, auto: bool = False
+    ) -> str:
+        """Record from now on to ``name``.mcap in the record folder (default name: the UTC
+        date and time, the map and the controller); the file's name is returned."""
+        hub = self.recording
+        if hub.recording:
+            raise NotAllowedError(
+                f"already recording to {hub.current_file}: stop it first (POST /api/record/stop)"
+            )
+        if name is not None and (problem := recording_name_problem(name)) is not None:
+            raise InvalidInputError(f"recording name {name!r} {problem}")
+        folder = self.record_folder(create=True)
+        assert folder is not None
+        if name is not None:
+            path = folder / file_name_for(name)
+            if path.exists():
+                raise NotAllowedError(
+                    f"{path.name} exists in the record folder: choose another name"
+                )
+        else:
+            path = folder / auto_file_name(self.map.name, self.controller)
+            n = 2
+            while path.exists():
+                path = folder / auto_file_name(self.map.name, self.controller).replace(
+                    ".mcap", f"-{n}.mcap"
+                )
+                n += 1
+        try:
+            hub.start_file(
+                path,
+                robot=self.robot,
+                meta=self._record_meta(who, auto),
+                world_map=self.map,
+                auto=auto,
+                who=who,
+            )
+        except (RecordingError, OSError, RuntimeError) as exc:
+            # RuntimeError: foxglove-sdk's writer failed writing the first records.
+            raise NotAllowedError(f"cannot record to {path}: {exc}") from None
+        self.mark("record", f"started {path.name}" + (" (every run)" if auto else ""), who)
+        self.touch()
+        return path.name
+
+    @_locked
+    def stop_recording(self, *, who: str | None = None, reason: str = "") -> threading.Event:
+        """End the recording; the event is set once the writer has closed the file."""
+        hub = self.recording
+        if not hub.recording:
+            raise NotAllowedError(
+                "nothing is being recorded: start a recording with POST /api/record/start"
+            )
+        why = reason or f"stopped by {who or 'the operator'}"
+        self.mark("record", f"stopped: {why}", who)
+        done = hub.stop_file(why, who)
+        self.touch()
+        return done
+
+    def _begin_run_recording(self, who: str | None) -> None:
+        """With ``record_runs``: a run begins, record it (unless something is recorded)."""
+        if not self.settings.record_runs or self.recording.recording:
+            return
+        try:
+            self.start_recording(who=who, auto=True)
+        except (NotAllowedError, InvalidInputError) as exc:
+            _log.warning("recording the run failed: %s; the run goes on without it", exc)
+            self.recording.note_error(f"recording the run failed: {exc}")
+
+    def _end_run_recording(self, reason: str, who: str | None) -> None:
+        """A run ended: end its recording (one that ``record_runs`` began)."""
+        if self.recording.recording_auto:
+            self.stop_recording(who=who, reason=reason)
 
     # -- parameters -----------------------------------------------------------------------
     @_locked
@@ -504,7 +726,11 @@ class RobotSession:
         if self.mode == "auto" or self.mode.startswith("lock:"):
             return None
         if self.mode == "teleop":
-            fresh = time.monotonic() - self._teleop_wall_s <= self.settings.teleop_deadman_s
+            deadman_s = self.settings.teleop_deadman_s
+            fresh = time.monotonic() - self._teleop_wall_s <= deadman_s
+            if not fresh and self._teleop_burst_by is not None:
+                who, self._teleop_burst_by = self._teleop_burst_by, None
+                self.mark("teleop", f"ended: no command for {deadman_s:g} s (deadman)", who)
             return self._teleop if fresh else Command.stop()
         return Command.stop()
 
@@ -515,26 +741,108 @@ class RobotSession:
             # steps the plan is part of the step, as in a benchmark.
             paced = self.speed_factor is not None and self.run_state == "running"
             self.navigator.plan_in_background = self.hardware or paced
+        capture = self.recording.wants_frames
+        before = self._before_cycle() if capture else None
+        if not capture and self._tap is not None:
+            self._untap()
         t0 = time.perf_counter()
         cyc = self.loop.cycle(self._override())
         self.last_cycle = cyc
         self.last_cycle_ms = (time.perf_counter() - t0) * 1000.0
         p = cyc.true_pose
         self.trajectory.append((self.backend.time_s, p.x_m, p.y_m, p.heading_rad))
+        if capture:
+            self._record_cycle(cyc, before)
         if cyc.goal_reached and self.mode == "auto" and self.run_state == "running":
             self.stop_reason = "goal reached"
             self.backend.come_to_rest(self._record)
             self.run_state = "finished"
+            self.mark("run", "finished: goal reached", "navigator")
+            self._end_run_recording("the run finished: goal reached", "navigator")
         lost = self.backend.link_stop_reason()
         if lost is not None:
             # The driver stopped the robot on its own: the console follows and says why.
             self.mode = "stop"
             self._teleop = Command.stop()
+            self._teleop_burst_by = None
             self.stop_reason = lost
             if self.run_state == "running":
                 self.run_state = "paused"
+            self.mark("link", f"the driver stopped the robot: {lost}", "driver", warning=True)
         self.touch()
         return cyc
+
+    # -- frames for the recording (the control thread, under the lock) ----------------------
+    def _before_cycle(self) -> _Before | None:
+        """The simulator's poses before the cycle acts (a frame's poses are those of its
+        observation; the loop's cycle returns the pose after acting), with a tap on the
+        localiser for the IMU and RSSI readings. None on a robot (acting moves nothing
+        there before the next packet)."""
+        if self.hardware:
+            return None
+        loc = getattr(self.loop, "localisation", None)
+        if loc is not None and not isinstance(loc.localiser, LocaliserTap):
+            backend = self.backend
+            self._tap = LocaliserTap(loc.localiser, lambda: backend.time_s)
+            loc.localiser = self._tap
+        return (self.backend.pose, self.loop.estimate, self.backend.odometry_pose())
+
+    def _untap(self) -> None:
+        tap, self._tap = self._tap, None
+        loc = getattr(self.loop, "localisation", None)
+        if tap is not None and loc is not None and loc.localiser is tap:
+            loc.localiser = tap.inner
+
+    def _record_cycle(self, cyc: Cycle, before: _Before | None) -> None:
+        """Build this cycle's frame and hand it to the writer (never raises)."""
+        t0 = time.perf_counter_ns()
+        hub = self.recording
+        try:
+            if before is not None:
+                pose, estimate, odometry = before
+                cyc = replace(cyc, true_pose=pose, estimate=estimate)
+            else:
+                odometry = self.backend.odometry_pose()
+            imu, rssi = self._tap.drain() if self._tap is not None else ((), ())
+            sim = getattr(self.backend, "sim", None)
+            collisions = getattr(sim, "collisions", None)
+            stop_reason = self.stop_reason if cyc.command.is_stop and self.stop_reason else None
+            frame = frame_from_cycle(
+                cyc,
+                self.navigator,
+                odometry=odometry,
+                imu=imu,
+                rssi=rssi,
+                link=self.backend.link(),
+                collisions=collisions if isinstance(collisions, int) else None,
+                stop_reason=stop_reason,
+            )
+            # The grid is the navigator's live array: the writer gets a copy, only when a
+            # key frame may be written.
+            grid = hub.copy_grid(frame.grid) if hub.grid_due(frame.time_s) else None
+            frame = replace(frame, grid=grid)
+        except Exception as exc:
+            _log.debug("building the record frame failed", exc_info=True)
+            hub.abort_file(f"building the frame failed: {type(exc).__name__}: {exc}")
+            return
+        if frame.explain is not None:
+            # The state of this cycle (published with the next seq) shares it.
+            self._explain_cache = (self.seq + 1, self.navigator, frame.explain)
+        hub.put_frame(frame, cost_us=(time.perf_counter_ns() - t0) / 1000.0)
+        state = None if frame.link is None else frame.link.get("state")
+        if state != self._link_state:
+            if self._link_state is not None and state is not None:
+                warn = state != "connected"
+                self.mark("link", f"{self._link_state} -> {state}", "driver", warning=warn)
+            self._link_state = state
+
+    def navigator_explain(self) -> Mapping[str, object]:
+        """The navigator's ``explain()`` for the newest state: the one this cycle's frame
+        took when it was recorded (one call per cycle, not two), else a fresh one."""
+        cached = self._explain_cache
+        if cached is not None and cached[0] == self.seq and cached[1] is self.navigator:
+            return cached[2]
+        return self.navigator.explain()
 
     def _guarded_cycle(self) -> None:
         """A cycle in the run-loop task, which must outlive any one cycle.
@@ -566,6 +874,7 @@ class RobotSession:
     def _fault(self, reason: str) -> None:
         _log.warning("robot stopped: %s", reason)
         self.stop(reason)
+        self.mark("fault", reason, "loop", warning=True)
         if self.run_state == "running":
             self.run_state = "paused"
         if not self.hardware:
@@ -589,6 +898,7 @@ class RobotSession:
         # A process-wide setting: this process serves one robot, whose loop comes first.
         sys.setswitchinterval(self.settings.lock_switch_interval_s)
         self._closing.clear()
+        self.recording.start()
         self._thread = threading.Thread(target=self._control_thread, name="control-loop")
         self._thread.daemon = True  # a hung driver call must not keep the process alive
         self._thread.start()
@@ -602,6 +912,8 @@ class RobotSession:
             if self._thread.is_alive():
                 _log.warning("the control thread did not end within %.0f s", _JOIN_TIMEOUT_S)
             self._thread = None
+        # After the loop: the last frames are queued; the writer closes the file.
+        await asyncio.to_thread(self.recording.close)
         self.backend.close()
 
     def _control_thread(self) -> None:
@@ -619,11 +931,15 @@ class RobotSession:
                     self._fault("control loop failed: see the debug log")
                 self._closing.wait(self.settings.control_period_s)
 
-    def _cycle_locked(self) -> None:
+    def _cycle_locked(self, *, while_running: bool = False) -> None:
         give_way_until = time.monotonic() + _GIVE_WAY_S
         while self._callers_waiting.is_set() and time.monotonic() < give_way_until:
             time.sleep(_GIVE_WAY_POLL_S)  # a REST handler or a viewer goes first
         with self.lock:
+            if while_running and self.run_state != "running":
+                # Paused, reset or finished while this thread waited for the lock: the
+                # cycle it meant to run belongs to a run that is no longer going.
+                return
             self._guarded_cycle()
 
     def _run_simulation(self) -> None:
@@ -647,12 +963,12 @@ class RobotSession:
                 batch_end = batch_start + _MAX_BATCH_WALL_S
                 cycles = 0
                 while self.run_state == "running" and time.monotonic() < batch_end:
-                    self._cycle_locked()
+                    self._cycle_locked(while_running=True)
                     cycles += 1
                 self.rate_hz = cycles / max(1e-6, time.monotonic() - batch_start)
                 self._closing.wait(0.001)  # let the REST handlers take the lock
                 continue
-            self._cycle_locked()
+            self._cycle_locked(while_running=True)
             now = time.monotonic()
             dt = now - last
             last = now

@@ -16,6 +16,14 @@ localiser) with ``hard_iron_ut`` (the magnetometer's hard-iron offset, body FRD,
 ``viser`` (off unless asked; ``nfnav serve`` asks) runs the 3D view on loopback at
 ``viser_port`` (8080, or the next free port; 0 for any free port).
 
+Recording (:mod:`server.recording`): ``record_dir`` is where recordings go (``--record-dir
+DIR``; unset: ``<data_dir>/recordings``, else a temporary folder made at the first
+recording); ``record_runs`` records every run there (``--record DIR`` sets both);
+``record_queue_frames`` frames may wait for the writer thread before new ones are dropped;
+``record_health_period_s`` is how often the file being written is checked.
+``foxglove_port`` (unset: off; 0: any free port) runs the live Foxglove WebSocket server
+on loopback (:mod:`server.foxglove_live`).
+
 ``allowed_hosts``: the names a request's ``Host`` header may carry (any port), against DNS
 rebinding (docs/security.md). Unset, a loopback ``host`` allows the loopback names only
 (:data:`LOOPBACK_HOST_NAMES`) and any other ``host`` allows every name (``*``: a LAN console
@@ -138,6 +146,15 @@ class Settings:
     # At start, temporary files of core.atomic in the maps and data folders older than this
     # are a killed writer's leftovers and are removed (a younger one may be in use).
     stray_temp_min_age_s: float = 60.0
+    # Recording (server.recording): the folder, whether every run is recorded, how many
+    # frames may wait for the writer thread (more are dropped, counted), how often the
+    # file being written is checked (seconds of wall time).
+    record_dir: Path | None = None
+    record_runs: bool = False
+    record_queue_frames: int = 100
+    record_health_period_s: float = 1.0
+    # The live Foxglove WebSocket server's port on 127.0.0.1 (None: off; 0: any free port).
+    foxglove_port: int | None = None
 
     @property
     def speed_label(self) -> str:
@@ -240,6 +257,7 @@ def load_settings(
         raise SettingsError(f"ws_rate_hz {ws_rate}: choose between 0.5 and 200 Hz")
     return Settings(
         **_limit_settings(flags, env),
+        **_record_settings(flags, env),
         allowed_hosts=_allowed_hosts(_pick(flags, env, "allowed_hosts"), host),
         host=host,
         port=port,
@@ -365,6 +383,47 @@ def normalise_host(text: str) -> str | None:
             return None
     name = name.removesuffix(".")
     return name if _HOST_NAME.fullmatch(name) else None
+
+
+class _Record(TypedDict):
+    record_dir: Path | None
+    record_runs: bool
+    record_queue_frames: int
+    foxglove_port: int | None
+
+
+def _record_settings(flags: Mapping[str, object], env: Mapping[str, str]) -> _Record:
+    """``record`` (NFNAV_RECORD: a folder; every run is recorded there), ``record_dir``
+    (NFNAV_RECORD_DIR: the folder only), ``record_queue_frames`` (NFNAV_RECORD_QUEUE_FRAMES)
+    and ``foxglove_port`` (NFNAV_FOXGLOVE_PORT)."""
+    every_run = _text(_pick(flags, env, "record"))
+    folder = _text(_pick(flags, env, "record_dir"))
+    if every_run is not None and folder is not None and Path(every_run) != Path(folder):
+        raise SettingsError(
+            f"record {every_run!r} and record_dir {folder!r}: give one folder (--record DIR "
+            "records every run there, --record-dir DIR only says where recordings go)"
+        )
+    queue = _positive(_pick(flags, env, "record_queue_frames"), "record_queue_frames", 100, "100")
+    if not queue.is_integer():
+        raise SettingsError(f"record_queue_frames {queue:g}: give a whole number, e.g. 100")
+    port_raw = _pick(flags, env, "foxglove_port")
+    port: int | None = None
+    if port_raw is not None and str(port_raw).strip() != "":
+        try:
+            port = int(str(port_raw))
+        except ValueError:
+            raise SettingsError(
+                f"foxglove_port {port_raw!r}: give a whole number between 0 and 65535"
+            ) from None
+        if not 0 <= port <= 65535:
+            raise SettingsError(f"foxglove_port {port}: give a whole number between 0 and 65535")
+    chosen = every_run or folder
+    return {
+        "record_dir": Path(chosen) if chosen is not None else None,
+        "record_runs": every_run is not None,
+        "record_queue_frames": int(queue),
+        "foxglove_port": port,
+    }
 
 
 class _Limits(TypedDict):

@@ -31,7 +31,13 @@ Layout (every key always present; unknown values are ``null``):
   plan length, remaining length, carrot, whether the way to it is vouched clear, the
   path's points), null with the planner ``none``;
 - ``loop``: ``{step_time_us, cycle_ms, rate_hz}``;
-- ``footprint_xy_m``, ``collisions``, ``goal_reached``, ``goal_xy_m``, ``lease``.
+- ``footprint_xy_m``, ``collisions``, ``goal_reached``, ``goal_xy_m``, ``lease``;
+- ``record``: the recording (:mod:`server.recording`): ``recording``, ``file`` (its name in
+  the record folder, while recording), ``auto`` (begun for the run by ``serve --record``),
+  ``bytes`` and ``messages`` written so far (updated about once a second),
+  ``dropped_frames`` (frames the writer never got), ``since_unix_s`` and ``elapsed_s``
+  (wall clock), ``error`` (why the last recording stopped early or could not start; empty
+  otherwise) and ``last_file`` (the last finished recording, for the download link).
 
 Non-finite numbers become ``null`` (JSON has no infinity).
 
@@ -54,6 +60,7 @@ if TYPE_CHECKING:
     from core.nav.base import Navigator
     from server.backends import Backend, CycleLoop
     from server.lease import Lease
+    from server.recording import RecordHub
 
 __all__ = ["StateSource", "build_state", "finite_json", "laser_json", "pose_json"]
 
@@ -112,6 +119,11 @@ class StateSource(Protocol):
     @property
     def lease(self) -> Lease: ...
 
+    @property
+    def recording(self) -> RecordHub: ...
+
+    def navigator_explain(self) -> Mapping[str, object]: ...
+
 
 def finite_json(value: object, digits: int = 5) -> object:
     """A copy of nested data: non-finite floats become ``None``, others are rounded.
@@ -159,7 +171,7 @@ def build_state(session: StateSource) -> dict[str, object]:
     est = cyc.estimate if cyc is not None else session.loop.estimate
     yaw_true = snap.pose.heading_rad
     # The plan travels in its own key (not twice, inside explain as well).
-    explain = dict(session.navigator.explain())
+    explain = dict(session.navigator_explain())
     plan = explain.pop("plan", None)
     state: dict[str, object] = {
         "type": "state",
@@ -211,6 +223,7 @@ def build_state(session: StateSource) -> dict[str, object]:
         "goal_xy_m": None if session.goal is None else [session.goal.x_m, session.goal.y_m],
         "map_version": session.map_version,
         "lease": session.lease.as_json(),
+        "record": session.recording.status(),
     }
     clean = finite_json(state)
     assert isinstance(clean, dict)

@@ -23,6 +23,7 @@ __all__ = [
     "PlanOut",
     "PongMsg",
     "PoseOut",
+    "RecordStatus",
     "SnapshotMsg",
     "SonarOut",
     "StateOut",
@@ -124,6 +125,22 @@ class PlanOut(_Wire):
     guard_interventions: int
 
 
+class RecordStatus(_Wire):
+    """The recording as the state shows it (:mod:`server.recording`); bytes and messages
+    are updated about once a second, times are the wall clock's."""
+
+    recording: bool
+    file: str | None
+    auto: bool
+    bytes: int
+    messages: int
+    dropped_frames: int
+    since_unix_s: float | None
+    elapsed_s: float | None
+    error: str
+    last_file: str | None
+
+
 class StateOut(_Wire):
     type: Literal["state"] = "state"
     seq: int
@@ -158,6 +175,7 @@ class StateOut(_Wire):
     goal_xy_m: list[float] | None
     map_version: int
     lease: LeaseState
+    record: RecordStatus
 
 
 class WorldMsg(_Wire):

@@ -4,7 +4,8 @@
                 [--speed 1|k|max] [--maps-dir DIR] [--seed N] [--noise SPEC]
                 [--viser-port P | --no-3d] [--data-dir DIR] [--max-upload-mb 20]
                 [--lease-burst 10] [--lease-rate-per-s 1] [--cors-origins URL,...]
-                [--allowed-hosts NAME,...]
+                [--allowed-hosts NAME,...] [--record DIR | --record-dir DIR]
+                [--foxglove-port P]
     nfnav serve --backend p3at --port URL [--hub URL] [--hard-iron X,Y,Z]
                 [--http-port 8000] [--map FILE|NAME] ...
 
@@ -21,6 +22,13 @@ an explicit token. The 3D view (viser) runs on loopback at ``--viser-port`` (808
 next free port; 0: any free port) unless ``--no-3d`` (or ``NFNAV_VISER=off``); browsers
 reach it through the console at ``/view3d/``. The limits (upload size, lease rate, CORS,
 the host names requests may carry) and what they protect are in docs/security.md.
+
+``--record DIR`` records every run (from its start to its end: goal reached or reset) to
+``DIR/<UTC date-time>_<map>_<controller>.mcap``; ``--record-dir DIR`` only says where the
+console's Record button (``POST /api/record/start``) writes. ``--foxglove-port P`` serves
+the recording's channels live to Foxglove (foxglove-sdk's WebSocket server) on 127.0.0.1
+only: that server cannot check the console's token, so it is never bound to another
+address (reach it from elsewhere through an SSH tunnel; docs/security.md).
 """
 
 from __future__ import annotations
@@ -114,6 +122,28 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "and the bound address (default: only the loopback names on a loopback --host, any "
         "name otherwise)",
     )
+    p.add_argument(
+        "--record",
+        metavar="DIR",
+        help="record every run (start to goal or reset) to DIR/<date-time>_<map>_<controller>"
+        ".mcap; the Record button writes there too",
+    )
+    p.add_argument(
+        "--record-dir",
+        dest="record_dir",
+        metavar="DIR",
+        help="where the Record button's recordings go (default: DATA_DIR/recordings, else a "
+        "temporary folder)",
+    )
+    p.add_argument(
+        "--foxglove-port",
+        dest="foxglove_port",
+        type=int,
+        metavar="P",
+        help="serve the recording's channels live to Foxglove (WebSocket) on 127.0.0.1:P "
+        "(0: any free port). Loopback only: it has no token check; from another machine use "
+        "an SSH tunnel",
+    )
     p.set_defaults(func=_serve)
 
 
@@ -147,6 +177,9 @@ def _serve(args: argparse.Namespace) -> int:
             "lease_rate_per_s",
             "cors_origins",
             "allowed_hosts",
+            "record",
+            "record_dir",
+            "foxglove_port",
         )
     }
     flags["viser"] = "off" if args.no_3d else None
@@ -178,6 +211,7 @@ def _serve(args: argparse.Namespace) -> int:
     except OSError as exc:
         sock.close()
         app.state.session.backend.close()  # release the robot's port (and stop it)
+        app.state.session.recording.close()  # and the Foxglove server's
         print(
             f"nfnav: error: cannot listen on {settings.host}:{settings.port}: {exc}; "
             "choose another --port (0 picks a free one)",
@@ -203,6 +237,16 @@ def _serve(args: argparse.Namespace) -> int:
         print(f"map {session.map.name}, speed {settings.speed_label}", flush=True)
     if settings.viser:
         print(f"3D view: {url}view3d/ (viser on loopback, through the console)", flush=True)
+    live = session.recording.live
+    if live is not None:
+        print(
+            f"Foxglove live: {live.url} (loopback only; in Foxglove: Open connection, "
+            "Foxglove WebSocket; layout docs/foxglove-layout.json)",
+            flush=True,
+        )
+    if settings.record_dir is not None:
+        every = "every run is recorded" if settings.record_runs else "recordings"
+        print(f"recording: {every} to {settings.record_dir}", flush=True)
     web_dir = settings.web_dir or default_web_dir()
     if not (web_dir / "index.html").is_file():
         print(

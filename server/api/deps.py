@@ -3,6 +3,9 @@
 ``SessionDep`` is the one robot session; ``StoreDep`` the map store; ``Viewer`` allows a
 request that may watch (loopback clients always, others with the token); ``Controller``
 allows a request that may act (the token, and the lease if another client holds it);
+``Actor`` is a ``Controller`` named as recordings and events show it (the lease holder's
+display name when the caller holds the lease, else its ``X-Nfnav-Client``); ``Caller`` names
+any request the same way without refusing it (stop and e-stop, which anyone may send);
 ``LeaseRate`` spends one request of the client address's lease budget (429 beyond it);
 the client's identity comes from the ``X-Nfnav-Client`` header (shown to viewers as the
 lease holder's name when none is given, so it follows the same rule as a name: one line, no
@@ -31,6 +34,8 @@ from server.session import RobotSession
 from server.settings import Settings
 
 __all__ = [
+    "Actor",
+    "Caller",
     "ClientId",
     "Controller",
     "LeaseRate",
@@ -147,3 +152,26 @@ async def limit_lease_requests(request: Request, settings: SettingsDep) -> None:
 Viewer = Depends(require_viewer)
 Controller = Annotated[str, Depends(require_control)]
 LeaseRate = Depends(limit_lease_requests)
+
+
+def display_name(session: RobotSession, client: str) -> str:
+    """How ``client`` is named in events: the lease's display name when it holds the lease."""
+    lease = session.lease
+    return lease.holder_name if lease.holder == client and lease.holder_name else client
+
+
+async def actor(session: SessionDep, client: Controller) -> str:
+    return display_name(session, client)
+
+
+async def caller(request: Request, session: SessionDep) -> str:
+    # Never refuses (stop always wins): the header is read as it is, not declared (which
+    # would add a 422), and an unfit name is replaced, not rejected.
+    raw = request.headers.get("x-nfnav-client") or "anonymous"
+    if display_name_problem(raw) is not None:
+        raw = "anonymous (unfit client name)"
+    return display_name(session, raw[:DISPLAY_NAME_MAX_CHARS])
+
+
+Actor = Annotated[str, Depends(actor)]
+Caller = Annotated[str, Depends(caller)]

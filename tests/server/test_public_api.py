@@ -28,7 +28,7 @@ PUBLIC = {
         "parse_vector",
     ],
     "server.session": ["BEHAVIOUR_LOCKS", "RobotSession"],
-    "server.ws": ["PROTOCOL", "router"],
+    "server.ws": ["ACK_WINDOW", "PROTOCOL", "acknowledged_seq", "router"],
     "server.grid_codec": ["GridFrame", "decode_frame", "encode_delta", "encode_full", "quantise"],
     "server.lease": ["Lease"],
     "server.maps_store": ["MapStore"],
@@ -41,6 +41,15 @@ PUBLIC = {
         "SessionError",
     ],
     "server.tsgen": ["generate", "main"],
+    "server.recording": [
+        "RECORDING_NAME_MAX_CHARS",
+        "RECORDING_NAME_PATTERN",
+        "RecordHub",
+        "auto_file_name",
+        "file_name_for",
+        "recording_name_problem",
+    ],
+    "server.foxglove_live": ["FOXGLOVE_HOST", "LiveFoxglove", "LiveFoxgloveError"],
 }
 
 

@@ -1,7 +1,7 @@
 // End-to-end: the console in Debian's Chromium, driven as a user would (playwright-core).
 // Starts `nfnav serve` on a free port; fails on any console error of either page.
 import { spawn } from "node:child_process";
-import { mkdtempSync, existsSync, rmSync } from "node:fs";
+import { mkdtempSync, existsSync, readFileSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import { chromium } from "playwright-core";
@@ -21,10 +21,12 @@ async function main() {
   const base = `http://127.0.0.1:${port}`;
   const maps = mkdtempSync(join(tmpdir(), "nfnav-e2e-maps-"));
   const profile = mkdtempSync(join(tmpdir(), "nfnav-e2e-profile-"));
+  const recordings = mkdtempSync(join(tmpdir(), "nfnav-e2e-recordings-"));
   const server = spawn(
     join(ROOT, ".venv", "bin", "nfnav"),
     [
       "serve", "--port", String(port), "--token", TOKEN, "--speed", "4", "--maps-dir", maps,
+      "--record-dir", recordings,
       "--viser-port", "0", // the 3D view on any free loopback port
     ],
     { cwd: ROOT, stdio: ["ignore", "pipe", "inherit"] },
@@ -238,6 +240,31 @@ async function main() {
       await waitFor("the planner map again", async () => (await state()).plan?.planner === "map", 30000);
     });
 
+    await step("record: the button records, stops, and links the file to download", async () => {
+      await api("POST", "/api/run/reset");
+      await op.click("#run-record");
+      await op.locator("#run-record-state", { hasText: "REC" }).waitFor();
+      await op.locator("#run-record.active", { hasText: "Stop recording" }).waitFor();
+      await op.click("#run-start");
+      // The size is measured about once a second: wait until some of the run is on disk.
+      await waitFor("bytes on disk", async () => (await state()).record.bytes > 0, 15000);
+      await op.locator("#run-record-state", { hasText: /REC \d+:\d\d · \d+/ }).waitFor();
+      await op.click("#run-record");
+      await op.locator("#run-record-state", { hasText: "not recording" }).waitFor();
+      const name = (await api("GET", "/api/record")).last_file;
+      check(typeof name === "string" && name.endsWith(".mcap"), `last_file is ${name}`);
+      const link = op.locator("#run-record-link");
+      await link.waitFor();
+      const href = await link.getAttribute("href");
+      check(href === `/api/recordings/${encodeURIComponent(name)}`, `the link points at ${href}`);
+      const [download] = await Promise.all([op.waitForEvent("download"), link.click()]);
+      check(download.suggestedFilename() === name, `the download is named ${download.suggestedFilename()}`);
+      const bytes = readFileSync(await download.path());
+      const magic = Buffer.from([0x89, 0x4d, 0x43, 0x41, 0x50, 0x30, 0x0d, 0x0a]);
+      check(bytes.subarray(0, 8).equals(magic), "the download is not an MCAP file");
+      check(bytes.equals(readFileSync(join(recordings, name))), "the download differs from the file");
+    });
+
     await op.screenshot({ path: SCREENSHOT });
     console.log(`screenshot: ${SCREENSHOT}`);
     check(errors.length === 0, `console errors:\n${errors.join("\n")}`);
@@ -251,6 +278,7 @@ async function main() {
     server.kill("SIGTERM");
     rmSync(maps, { recursive: true, force: true });
     rmSync(profile, { recursive: true, force: true });
+    rmSync(recordings, { recursive: true, force: true });
   }
   process.exit(failures.count === 0 ? 0 : 1);
 }

@@ -31,6 +31,13 @@ def lease_out(session: RobotSession, client: str) -> LeaseOut:
     )
 
 
+def _mark_change(session: RobotSession, version_before: int) -> None:
+    """A new holder: an event for the recording (the lease's notice says who from whom)."""
+    lease = session.lease
+    if lease.version != version_before:
+        session.mark("lease", lease.notice, lease.holder_name)
+
+
 def _check_token(settings: SettingsDep, token: str | None) -> None:
     if not token_matches(token, settings.token):
         raise ControlDenied(
@@ -50,12 +57,14 @@ async def acquire(
     body: LeaseIn, session: SessionDep, settings: SettingsDep, client: ClientId, token: Token
 ) -> LeaseOut:
     _check_token(settings, token)
+    version = session.lease.version
     if not session.lease.acquire(client, body.name):
         raise ControlDenied(
             f"control is held by {session.lease.holder_name}: take over with "
             "POST /api/lease/takeover",
             status_code=409,
         )
+    _mark_change(session, version)
     session.touch()
     return lease_out(session, client)
 
@@ -65,14 +74,18 @@ async def take_over(
     body: LeaseIn, session: SessionDep, settings: SettingsDep, client: ClientId, token: Token
 ) -> LeaseOut:
     _check_token(settings, token)
+    version = session.lease.version
     session.lease.take_over(client, body.name)
+    _mark_change(session, version)
     session.touch()
     return lease_out(session, client)
 
 
 @router.delete("", dependencies=_LIMITED, responses=errors(409, 422, 429))
 async def release(session: SessionDep, client: ClientId) -> LeaseOut:
+    who = session.lease.holder_name
     if not session.lease.release(client):
         raise ControlDenied("you do not hold the lease, so there is nothing to release", 409)
+    session.mark("lease", session.lease.notice, who)
     session.touch()
     return lease_out(session, client)

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Body, Query
 from fastapi.responses import Response
 
 from core.maps import Map, MapFormatError, dumps_map, map_from_dict, map_to_dict
-from server.api.deps import Controller, SessionDep, StoreDep, Viewer
+from server.api.deps import Actor, Controller, SessionDep, StoreDep, Viewer
 from server.api.map_rules import checked_map
 from server.api.responses import errors
 from server.errors import InvalidInputError
@@ -121,10 +121,10 @@ async def export_map(name: str, store: StoreDep) -> Response:
 @router.post(
     "/{name}/load", operation_id="load_map", responses={200: _THEN_START, **errors(404, 409, 422)}
 )
-async def load_into_session(name: str, store: StoreDep, session: SessionDep, _c: Controller) -> Ok:
+async def load_into_session(name: str, store: StoreDep, session: SessionDep, who: Actor) -> Ok:
     """Make ``name`` the live map (a fresh run at its first start)."""
     m, _b = store.get(name)
-    session.load_map(m)
+    session.load_map(m, who=who)
     return Ok(message=f"map {name!r} is live")
 
 

@@ -7,7 +7,7 @@ from fastapi import APIRouter
 
 from core.nav.registry import controller_names
 from core.plan.navigator import PLANNER_MODES, behaviour_lock
-from server.api.deps import Controller, SessionDep, Viewer
+from server.api.deps import Actor, SessionDep, Viewer
 from server.api.responses import errors
 from server.schemas import (
     ControllerIn,
@@ -36,15 +36,15 @@ async def get_mode(session: SessionDep) -> ModeOut:
 
 
 @router.put("/mode", responses=errors(400, 409, 413, 422))
-async def put_mode(body: ModeIn, session: SessionDep, _c: Controller) -> ModeOut:
-    session.set_mode(body.mode)
+async def put_mode(body: ModeIn, session: SessionDep, who: Actor) -> ModeOut:
+    session.set_mode(body.mode, who=who)
     return mode_out(session)
 
 
 @router.post("/teleop", responses=errors(400, 409, 413, 422))
-async def teleop(body: TeleopIn, session: SessionDep, _c: Controller) -> TeleopOut:
+async def teleop(body: TeleopIn, session: SessionDep, who: Actor) -> TeleopOut:
     """One teleop command; send one at least every deadman period or the robot stops."""
-    cmd = session.teleop(body.speed_mps, body.turn_rate_radps)
+    cmd = session.teleop(body.speed_mps, body.turn_rate_radps, who=who)
     return TeleopOut(
         speed_mps=cmd.speed_mps,
         turn_rate_radps=cmd.turn_rate_radps,
@@ -58,8 +58,8 @@ async def get_controller(session: SessionDep) -> ControllerOut:
 
 
 @router.put("/controller", responses=errors(400, 409, 413, 422))
-async def put_controller(body: ControllerIn, session: SessionDep, _c: Controller) -> ControllerOut:
-    session.set_controller(body.name)
+async def put_controller(body: ControllerIn, session: SessionDep, who: Actor) -> ControllerOut:
+    session.set_controller(body.name, who=who)
     return ControllerOut(name=session.controller, available=controller_names())
 
 
@@ -69,8 +69,8 @@ async def get_planner(session: SessionDep) -> PlannerOut:
 
 
 @router.put("/planner", responses=errors(400, 409, 413, 422))
-async def put_planner(body: PlannerIn, session: SessionDep, _c: Controller) -> PlannerOut:
+async def put_planner(body: PlannerIn, session: SessionDep, who: Actor) -> PlannerOut:
     """Switch the planning layer live: none (BBFH alone), grid (plan on what the sonars
     saw) or map (the loaded map plus what they see)."""
-    session.set_planner(body.planner)
+    session.set_planner(body.planner, who=who)
     return PlannerOut(planner=session.planner, available=list(PLANNER_MODES))

@@ -7,7 +7,7 @@ from dataclasses import fields, is_dataclass, replace
 
 from fastapi import APIRouter
 
-from server.api.deps import Controller, SessionDep, Viewer
+from server.api.deps import Actor, SessionDep, Viewer
 from server.api.responses import errors
 from server.errors import InvalidInputError, NotAllowedError
 from server.schemas import ParamsIn, ParamsOut
@@ -68,7 +68,7 @@ async def get_params(session: SessionDep) -> ParamsOut:
 
 
 @router.put("", responses=errors(400, 409, 413, 422))
-async def put_params(body: ParamsIn, session: SessionDep, _c: Controller) -> ParamsOut:
+async def put_params(body: ParamsIn, session: SessionDep, who: Actor) -> ParamsOut:
     """Change parameters; ``version`` must be the one you read (stale writes are refused)."""
     if body.version != session.params_version:
         raise NotAllowedError(
@@ -86,5 +86,9 @@ async def put_params(body: ParamsIn, session: SessionDep, _c: Controller) -> Par
         session.local_navigator.params = replace(params, **nav)  # type: ignore[attr-defined]
     session.params_version += 1
     session.tuning.record(session)  # with a data folder: survives a restart
+    changes = [f"sim_noise={body.sim_noise}"] if body.sim_noise is not None else []
+    changes += [f"nav.{k}={v}" for k, v in sorted(nav.items())]
+    what = ", ".join(changes) or "nothing changed"
+    session.mark("params", f"version {session.params_version}: {what}", who)
     session.touch()
     return params_out(session)

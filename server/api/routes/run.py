@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from server.api.deps import Controller, SessionDep, Viewer
+from server.api.deps import Actor, Caller, SessionDep, Viewer
 from server.api.responses import errors
 from server.errors import InvalidInputError
 from server.schemas import RunOut, SpeedIn
@@ -30,49 +30,49 @@ async def get_run(session: SessionDep) -> RunOut:
 
 
 @router.post("/start", operation_id="start_run", responses=errors(409, 422))
-async def start(session: SessionDep, _c: Controller) -> RunOut:
+async def start(session: SessionDep, who: Actor) -> RunOut:
     """Run the loop; in mode stop this also switches to auto (the navigator drives)."""
-    session.start_run()
+    session.start_run(who=who)
     return run_out(session)
 
 
 @router.post("/pause", responses=errors(409, 422))
-async def pause(session: SessionDep, _c: Controller) -> RunOut:
-    session.pause()
+async def pause(session: SessionDep, who: Actor) -> RunOut:
+    session.pause(who=who)
     return run_out(session)
 
 
 @router.post("/step", responses=errors(409, 422))
-async def step(session: SessionDep, _c: Controller) -> RunOut:
+async def step(session: SessionDep, who: Actor) -> RunOut:
     """One control cycle while paused or idle."""
-    session.step_once()
+    session.step_once(who=who)
     return run_out(session)
 
 
 @router.post("/reset", responses=errors(409, 422))
-async def reset(session: SessionDep, _c: Controller) -> RunOut:
-    session.reset()
+async def reset(session: SessionDep, who: Actor) -> RunOut:
+    session.reset(who=who)
     return run_out(session)
 
 
 @router.put("/speed", responses=errors(400, 409, 413, 422))
-async def set_speed(body: SpeedIn, session: SessionDep, _c: Controller) -> RunOut:
+async def set_speed(body: SpeedIn, session: SessionDep, who: Actor) -> RunOut:
     try:
-        session.set_speed(parse_speed(body.speed))
+        session.set_speed(parse_speed(body.speed), who=who)
     except SettingsError as exc:
         raise InvalidInputError(str(exc)) from None
     return run_out(session)
 
 
 @router.post("/stop")
-async def stop(session: SessionDep) -> RunOut:
+async def stop(session: SessionDep, who: Caller) -> RunOut:
     """Stop the robot now. Needs no token or lease: stop always wins."""
-    session.stop()
+    session.stop(who=who)
     return run_out(session)
 
 
 @router.post("/estop")
-async def estop(session: SessionDep) -> RunOut:
+async def estop(session: SessionDep, who: Caller) -> RunOut:
     """Emergency stop: mode stop and the run paused. Needs no token or lease."""
-    session.estop()
+    session.estop(who=who)
     return run_out(session)

@@ -11,7 +11,7 @@ from typing import Any
 from fastapi import APIRouter
 
 from core.nav.bbfh import BBFHNavigator
-from server.api.deps import Controller, SessionDep, Viewer
+from server.api.deps import Actor, SessionDep, Viewer
 from server.api.responses import errors
 from server.errors import NotAllowedError
 from server.schemas import (
@@ -58,7 +58,7 @@ async def get_membership(session: SessionDep) -> MembershipOut:
 
 
 @router.put("/membership", responses=errors(400, 409, 413, 422))
-async def put_membership(body: MembershipIn, session: SessionDep, _c: Controller) -> MembershipOut:
+async def put_membership(body: MembershipIn, session: SessionDep, who: Actor) -> MembershipOut:
     """Edit terms (only those given); the navigator is rebuilt on the edited networks."""
     _check_version(session, body.version)
     networks = live_networks(session.local_navigator, session.controller)
@@ -76,6 +76,14 @@ async def put_membership(body: MembershipIn, session: SessionDep, _c: Controller
         session.install_navigator(session.tuning.build_navigator(current, edited))
     session.params_version += 1
     session.tuning.record(session)  # with a data folder: survives a restart
+    edited_terms = sorted(
+        f"{net}.{var}.{label}"
+        for net, by_var in edit.items()
+        for var, by_label in by_var.items()
+        for label in by_label
+    )
+    what = ", ".join(edited_terms) or "nothing changed"
+    session.mark("params", f"version {session.params_version}: membership {what}", who)
     session.touch()
     return _membership_out(session)
 
@@ -95,7 +103,7 @@ async def get_localiser_noise(session: SessionDep) -> LocaliserNoiseOut:
 
 @router.put("/localiser", responses=errors(400, 409, 413, 422))
 async def put_localiser_noise(
-    body: LocaliserNoiseIn, session: SessionDep, _c: Controller
+    body: LocaliserNoiseIn, session: SessionDep, who: Actor
 ) -> LocaliserNoiseOut:
     """Edit filter noises; a running localiser restarts with them at the robot's pose."""
     _check_version(session, body.version)
@@ -104,5 +112,7 @@ async def put_localiser_noise(
     session.reset_localiser()
     session.params_version += 1
     session.tuning.record(session)  # with a data folder: survives a restart
+    what = ", ".join(f"{k}={v}" for k, v in sorted(body.noises.items())) or "nothing changed"
+    session.mark("params", f"version {session.params_version}: localiser {what}", who)
     session.touch()
     return _noise_out(session)

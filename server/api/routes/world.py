@@ -11,7 +11,7 @@ from dataclasses import replace
 from fastapi import APIRouter
 
 from core.maps import AccessPoint, Goal, Map, Obstacle, StartPose, map_to_dict
-from server.api.deps import Controller, SessionDep, Viewer
+from server.api.deps import Actor, SessionDep, Viewer
 from server.api.map_rules import checked_map
 from server.api.responses import errors
 from server.errors import InvalidInputError, NotFoundError
@@ -45,40 +45,44 @@ async def get_world(session: SessionDep) -> dict[str, object]:
 
 
 @router.post("/obstacles", status_code=201, responses=errors(400, 409, 413, 422))
-async def add_obstacle(body: ObstacleIn, session: SessionDep, _c: Controller) -> ObstacleOut:
+async def add_obstacle(body: ObstacleIn, session: SessionDep, who: Actor) -> ObstacleOut:
     taken = {o.id for o in session.map.obstacles}
     if body.id and body.id in taken:
         raise InvalidInputError(f"obstacle id {body.id!r} is taken: leave id empty for a new one")
     oid = body.id or next(f"u{n}" for n in range(1, len(taken) + 2) if f"u{n}" not in taken)
     o = Obstacle(body.kind, tuple(body.points), body.thickness_m, body.radius_m, oid)
-    session.set_map(_checked(session.map.with_obstacles((*session.map.obstacles, o))))
+    new = _checked(session.map.with_obstacles((*session.map.obstacles, o)))
+    session.set_map(new, who=who, what=f"obstacle {oid} added ({body.kind})")
     return _out(session, o)
 
 
 @router.post("/obstacles/{obstacle_id}/move", responses=errors(400, 404, 409, 413, 422))
 async def move_obstacle(
-    obstacle_id: str, body: MoveIn, session: SessionDep, _c: Controller
+    obstacle_id: str, body: MoveIn, session: SessionDep, who: Actor
 ) -> ObstacleOut:
     old = _find(session, obstacle_id)
     new = replace(old, points=tuple((x + body.dx_m, y + body.dy_m) for x, y in old.points))
     obstacles = tuple(new if o.id == obstacle_id else o for o in session.map.obstacles)
-    session.set_map(_checked(session.map.with_obstacles(obstacles)))
+    what = f"obstacle {obstacle_id} moved by ({body.dx_m:.2f}, {body.dy_m:.2f}) m"
+    session.set_map(_checked(session.map.with_obstacles(obstacles)), who=who, what=what)
     return _out(session, new)
 
 
 @router.delete("/obstacles/{obstacle_id}", responses=errors(404, 409, 422))
-async def delete_obstacle(obstacle_id: str, session: SessionDep, _c: Controller) -> ObstacleOut:
+async def delete_obstacle(obstacle_id: str, session: SessionDep, who: Actor) -> ObstacleOut:
     old = _find(session, obstacle_id)
     obstacles = tuple(o for o in session.map.obstacles if o.id != obstacle_id)
-    session.set_map(session.map.with_obstacles(obstacles))
+    session.set_map(
+        session.map.with_obstacles(obstacles), who=who, what=f"obstacle {obstacle_id} removed"
+    )
     return _out(session, old)
 
 
 @router.put("/start", responses=errors(400, 409, 413, 422))
-async def set_start(body: StartIn, session: SessionDep, _c: Controller) -> dict[str, object]:
+async def set_start(body: StartIn, session: SessionDep, who: Actor) -> dict[str, object]:
     start = StartPose(body.name, body.x_m, body.y_m, body.heading_rad)
     _checked(session.map.with_start(start))
-    session.set_start(start)
+    session.set_start(start, who=who)
     return {"type": "start", "map_version": session.map_version, "applies": _when(session)}
 
 
@@ -87,19 +91,21 @@ def _when(session: RobotSession) -> str:
 
 
 @router.put("/goal", responses=errors(400, 409, 413, 422))
-async def set_goal(body: GoalIn, session: SessionDep, _c: Controller) -> dict[str, object]:
+async def set_goal(body: GoalIn, session: SessionDep, who: Actor) -> dict[str, object]:
     new = _checked(session.map.with_goal(Goal(body.name, body.x_m, body.y_m)))
     # The goal named first is the one the session drives to.
     others = tuple(g for g in new.goals if g.name != body.name)
     new = replace(new, goals=(Goal(body.name, body.x_m, body.y_m), *others), scenarios=())
-    session.set_map(new, new_goal=True)
+    what = f"goal moved to ({body.x_m:.2f}, {body.y_m:.2f}) m"
+    session.set_map(new, new_goal=True, who=who, what=what)
     return {"type": "goal", "map_version": session.map_version, "goal_xy_m": [body.x_m, body.y_m]}
 
 
 @router.post("/access_points", status_code=201, responses=errors(400, 409, 413, 422))
 async def add_access_point(
-    body: AccessPointIn, session: SessionDep, _c: Controller
+    body: AccessPointIn, session: SessionDep, who: Actor
 ) -> dict[str, object]:
     ap = AccessPoint(body.name, body.x_m, body.y_m, body.p0_dbm, body.gamma, body.sigma_db)
-    session.set_map(_checked(session.map.with_access_point(ap)))
+    what = f"access point {ap.name} added at ({ap.x_m:.2f}, {ap.y_m:.2f}) m"
+    session.set_map(_checked(session.map.with_access_point(ap)), who=who, what=what)
     return {"type": "access_point", "map_version": session.map_version, "name": ap.name}

@@ -1,4 +1,6 @@
 // The websocket: subprotocol nfnav.v1, snapshot then deltas, binary grid frames; reconnects.
+// Each snapshot and delta is acknowledged once handled ({"type": "ack", "seq"}), so a busy
+// tab gets the newest state when it catches up instead of a backlog (server/ws.py).
 import type { DeltaMsg, SnapshotMsg, WorldMsg } from "../generated/api";
 import { decodeGrid } from "./grid";
 import type { Store, WorldMap } from "./store";
@@ -9,6 +11,10 @@ export function connect(store: Store): () => void {
   let ws: WebSocket | null = null;
   let closed = false;
   let retry: number | undefined;
+
+  const ack = (seq: number): void => {
+    if (ws?.readyState === WebSocket.OPEN) ws.send(JSON.stringify({ type: "ack", seq }));
+  };
 
   const open = (): void => {
     const scheme = window.location.protocol === "https:" ? "wss" : "ws";
@@ -34,8 +40,11 @@ export function connect(store: Store): () => void {
           world: m.world.map as unknown as WorldMap,
           mapVersion: m.world.map_version,
         });
+        ack(m.state.seq);
       } else if (msg.type === "delta") {
-        store.dispatch({ type: "delta", changes: (msg as DeltaMsg).changes });
+        const m = msg as DeltaMsg;
+        store.dispatch({ type: "delta", changes: m.changes });
+        ack(m.seq);
       } else if (msg.type === "world") {
         const m = msg as WorldMsg;
         store.dispatch({ type: "world", world: m.map as unknown as WorldMap, mapVersion: m.map_version });

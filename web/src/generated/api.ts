@@ -247,6 +247,53 @@ export interface PoseOut {
   heading_rad: number;
 }
 
+export interface RecordOut {
+  type?: "record";
+  recording: boolean;
+  file: string | null;
+  folder: string | null;
+  auto: boolean;
+  bytes: number;
+  messages: number;
+  dropped_frames: number;
+  since_unix_s: number | null;
+  elapsed_s: number | null;
+  error: string;
+  last_file: string | null;
+  foxglove_url: string | null;
+  control_thread_us_median: number | null;
+  control_thread_us_p99: number | null;
+  writer_us_median: number | null;
+  writer_us_p99: number | null;
+}
+
+export interface RecordStatus {
+  recording: boolean;
+  file: string | null;
+  auto: boolean;
+  bytes: number;
+  messages: number;
+  dropped_frames: number;
+  since_unix_s: number | null;
+  elapsed_s: number | null;
+  error: string;
+  last_file: string | null;
+}
+
+export interface RecordingList {
+  type?: "recording_list";
+  folder: string | null;
+  recordings: RecordingSummary[];
+}
+
+export interface RecordingSummary {
+  type?: "recording";
+  name: string;
+  bytes: number;
+  modified_unix_s: number;
+  recording: boolean;
+}
+
 export interface RunOut {
   type?: "run";
   run_state: "idle" | "running" | "paused" | "finished";
@@ -332,6 +379,7 @@ export interface StateOut {
   goal_xy_m: number[] | null;
   map_version: number;
   lease: LeaseState;
+  record: RecordStatus;
 }
 
 export interface TeleopIn {

@@ -1,5 +1,5 @@
-// Run controls: start, pause, step, reset, speed, controller, planner.
-import type { PlannerOut } from "../../generated/api";
+// Run controls: start, pause, step, reset, speed, controller, planner; and the recording.
+import type { PlannerOut, RecordStatus } from "../../generated/api";
 import { el, type Panel } from "../../core/panel";
 
 export const runPanel: Panel = (ctx) => {
@@ -45,7 +45,49 @@ export const runPanel: Panel = (ctx) => {
   };
   const line = el("div", { class: "readout", id: "run-state" });
   bar.append(speed, controller, planner);
-  ctx.root.append(h, bar, line);
+  // Record: starts and stops a recording of every cycle and event on the server (its
+  // record folder); shows how long and how big, and links the last recording to download.
+  const recBar = el("div", { class: "toolbar record" });
+  const record = el("button", { id: "run-record", title: "record the session to an MCAP file on the server" }, "● Record");
+  let recording = false;
+  record.onclick = () => ctx.api.send("POST", recording ? "/api/record/stop" : "/api/record/start");
+  const recLine = el("span", { class: "readout", id: "run-record-state" }, "not recording");
+  const recLink = el("a", { id: "run-record-link", class: "readout" });
+  recLink.hidden = true;
+  const recError = el("div", { class: "readout error", id: "run-record-error" });
+  recBar.append(record, recLine, recLink);
+  ctx.root.append(h, bar, line, recBar, recError);
+  // The state comes with each cycle: between two (paused) the clock runs on here.
+  let shown: { status: RecordStatus; at: number } | null = null;
+  const recText = (): void => {
+    const r = shown?.status;
+    if (!r || !r.recording) {
+      recLine.textContent = "not recording";
+      return;
+    }
+    const elapsed = (r.elapsed_s ?? 0) + (performance.now() - (shown?.at ?? 0)) / 1000;
+    const extra = `${r.auto ? " · every run" : ""}${r.dropped_frames ? ` · ${r.dropped_frames} frames dropped` : ""}`;
+    recLine.textContent = `REC ${clock(elapsed)} · ${size(r.bytes)}${extra}`;
+  };
+  const ticker = window.setInterval(recText, 500);
+  const showRecord = (r: RecordStatus): void => {
+    recording = r.recording;
+    record.textContent = r.recording ? "■ Stop recording" : "● Record";
+    record.classList.toggle("active", r.recording);
+    shown = { status: r, at: performance.now() };
+    recText();
+    const last = r.last_file;
+    recLink.hidden = last === null;
+    if (last !== null) {
+      const href = `/api/recordings/${encodeURIComponent(last)}`;
+      if (recLink.getAttribute("href") !== href) {
+        recLink.setAttribute("href", href);
+        recLink.setAttribute("download", last);
+        recLink.textContent = `⤓ ${last}`;
+      }
+    }
+    recError.textContent = r.error;
+  };
   void loadPlanner();
   ctx.api
     .call<{ name: string; available: string[] }>("GET", "/api/controller")
@@ -57,6 +99,7 @@ export const runPanel: Panel = (ctx) => {
   const unsub = ctx.store.subscribe((s) => {
     const st = s.state;
     if (!st) return;
+    showRecord(st.record);
     // A robot moves in real time: single steps and the pace are simulator settings.
     const robot = st.backend !== "sim";
     const step = buttons.get("step");
@@ -75,6 +118,22 @@ export const runPanel: Panel = (ctx) => {
   });
   return () => {
     unsub();
+    window.clearInterval(ticker);
     ctx.root.replaceChildren();
   };
 };
+
+// 83 s -> "1:23"; an hour and more -> "1:02:03".
+function clock(seconds: number): string {
+  const s = Math.floor(seconds);
+  const two = (n: number): string => String(n).padStart(2, "0");
+  const h = Math.floor(s / 3600);
+  const m = Math.floor((s % 3600) / 60);
+  return h > 0 ? `${h}:${two(m)}:${two(s % 60)}` : `${m}:${two(s % 60)}`;
+}
+
+function size(bytes: number): string {
+  if (bytes < 1e3) return `${bytes} B`;
+  if (bytes < 1e6) return `${(bytes / 1e3).toFixed(0)} kB`;
+  return `${(bytes / 1e6).toFixed(1)} MB`;
+}
