@@ -9,6 +9,8 @@
     nfnav emulate      a simulated P3-AT or sensor hub over its real protocol
     nfnav calibrate    the sensor hub's magnetometer hard iron
     nfnav export       a recording (run --record) as CSV files and plots
+    nfnav train        a behaviour network fitted to recorded demonstrations
+    nfnav bench-learn  learned behaviour networks against the hand-tuned ones
 
 Each command's usage is in its module's docstring (:mod:`cli.commands`). Exit status: 0 on
 success (for ``run``: the goal was reached), 1 when a run failed, 2 on bad input (with a
@@ -27,6 +29,7 @@ from collections.abc import Sequence
 from cli.args import UsageError
 from cli.commands import (
     bench,
+    bench_learn,
     bench_server,
     calibrate,
     emulate,
@@ -35,6 +38,7 @@ from cli.commands import (
     orient_bench,
     run,
     serve,
+    train,
 )
 
 __all__ = ["COMMANDS", "build_parser", "main"]
@@ -50,6 +54,8 @@ COMMANDS = (
     emulate,
     calibrate,
     export,
+    train,
+    bench_learn,
 )
 
 _COORDINATE_FLAGS = ("--start", "--goal")

@@ -3,7 +3,8 @@
     nfnav bench [--maps DIR_OR_FILES...] [--worlds barn:DIR] [--robots ...]
                 [--controllers ...] [--planners none,grid,map] [--sensors ...] [--noise ...]
                 [--seeds N] [--workers N | --ray ADDRESS] [--max-time S]
-                [--clearance-every K] [--report DIR] [--json]
+                [--clearance-every K] [--behaviour-params NAME=FILE ...] [--report DIR]
+                [--json]
     nfnav bench --profile [--map FILE] [--robots p3at] [--planners map|grid|none] [--json]
 
 Every start/goal pair of every map runs for every robot, controller, noise model, planner,
@@ -84,6 +85,15 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--profile", action="store_true", help="measure step time and real-time factor"
     )
     bench.add_argument("--map", help="with --profile: the map to profile on")
+    bench.add_argument(
+        "--behaviour-params",
+        dest="behaviour_params",
+        action="append",
+        default=[],
+        metavar="NAME=FILE",
+        help="every run uses this network file for a network of bbfh (or crbc), e.g. one "
+        "nfnav train wrote; repeatable",
+    )
     bench.add_argument("--json", action="store_true")
     bench.set_defaults(func=cmd_bench)
 
@@ -135,6 +145,23 @@ def cmd_bench(args: argparse.Namespace) -> int:
     jobs = make_jobs(maps, robots, controllers, noises, args.seeds, args.max_time, planners)
     jobs += make_barn_jobs(worlds, robots, controllers, noises, args.seeds, barn_planners)
     jobs = with_sensors(jobs, sensor_sets)
+    if args.behaviour_params:
+        from core.nav.behaviour_params import parse_behaviour_params, with_behaviour_params
+        from core.nav.params import load_bbfh_params
+
+        try:
+            overrides = parse_behaviour_params(args.behaviour_params)
+            with_behaviour_params(load_bbfh_params(), overrides)  # each file fits its network
+        except ValueError as exc:
+            raise UsageError(f"--behaviour-params {exc}") from None
+        without = sorted(set(controllers) - {"bbfh", "crbc"})
+        if without:
+            raise UsageError(
+                f"--behaviour-params: {', '.join(without)} has no behaviour networks "
+                "(bbfh and crbc have)"
+            )
+        pairs = tuple((k, str(v)) for k, v in overrides.items())
+        jobs = [replace(j, behaviour_params=pairs) for j in jobs]
     if args.clearance_every < 1:
         raise UsageError(f"--clearance-every {args.clearance_every}: must be at least 1")
     jobs = [replace(j, clearance_every=args.clearance_every) for j in attach_references(jobs)]

@@ -5,10 +5,17 @@
               [--plot PNG] [--json] [--size WxH | --resolution M] [--pose truth|estimate]
               [--planner none|grid|map] [--beam-model cone|histogram]
               [--sensors sonar|laser|sonar+laser] [--record FILE.mcap]
+              [--demo-for NAME [--expert]] [--behaviour-params NAME=FILE ...]
     nfnav run --backend p3at --port URL [--hub URL [--hard-iron X,Y,Z]] --map FILE ...
 
 ``--record FILE.mcap`` writes the whole run to an MCAP file (:mod:`core.record`; read it
 with ``nfnav export`` or open it in Foxglove); an existing file is replaced.
+``--demo-for NAME`` marks the recording as a demonstration for behaviour ``NAME``
+(``demo_for`` metadata and a ``demo`` event); with ``--expert`` the scripted expert for
+that behaviour (:mod:`core.learn.expert`, from the simulator's true map) drives while the
+navigator computes alongside, which is what ``nfnav train`` learns from.
+``--behaviour-params NAME=FILE`` (repeatable) makes BBFH use the network in ``FILE`` (e.g.
+one ``nfnav train`` wrote) for ``NAME``.
 
 Exit status: 0 when the goal was reached, 1 when it was not (or the robot could not be
 reached), 2 on bad input (with a message on stderr saying what to change).
@@ -20,6 +27,7 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from cli.args import (
@@ -36,7 +44,7 @@ from cli.args import (
     resolve_start,
     sim_config,
 )
-from core.nav.registry import controller_names
+from core.nav.registry import BEHAVIOUR_NETWORKS, NETWORK_NAMES, controller_names
 from core.robots import robot_names
 
 if TYPE_CHECKING:
@@ -111,7 +119,69 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="record the run (poses, sonar, grid, plan, commands, explain, events) to an "
         "MCAP file; nfnav export turns it into CSV and plots, Foxglove opens it",
     )
+    run.add_argument(
+        "--demo-for",
+        dest="demo_for",
+        metavar="NAME",
+        help="mark the recording as a demonstration for a behaviour: "
+        f"{', '.join(BEHAVIOUR_NETWORKS)}",
+    )
+    run.add_argument(
+        "--expert",
+        action="store_true",
+        help="with --demo-for: the scripted expert drives that behaviour from the true map "
+        "(the navigator computes alongside), a demonstration nfnav train learns from",
+    )
+    run.add_argument(
+        "--behaviour-params",
+        dest="behaviour_params",
+        action="append",
+        default=[],
+        metavar="NAME=FILE",
+        help=f"use this network file for a network ({', '.join(NETWORK_NAMES)}), e.g. one "
+        "nfnav train wrote; repeatable",
+    )
     run.set_defaults(func=cmd_run)
+
+
+def _behaviour_overrides(args: argparse.Namespace) -> dict[str, Path]:
+    from core.nav.behaviour_params import parse_behaviour_params
+
+    try:
+        return parse_behaviour_params(args.behaviour_params)
+    except ValueError as exc:
+        raise UsageError(f"--behaviour-params {exc}") from None
+
+
+def _apply_overrides(nav: object, overrides: dict[str, Path]) -> None:
+    from core.fuzzy import FuzzyConfigError
+    from core.nav.behaviour_params import apply_behaviour_params
+
+    try:
+        apply_behaviour_params(nav, overrides)
+    except (FuzzyConfigError, ValueError) as exc:
+        raise UsageError(f"--behaviour-params: {exc}") from None
+
+
+def _check_demo(args: argparse.Namespace) -> None:
+    if args.demo_for is None:
+        if args.expert:
+            raise UsageError("--expert drives a demonstration: give --demo-for NAME too")
+        return
+    if args.demo_for not in BEHAVIOUR_NETWORKS:
+        raise UsageError(
+            f"--demo-for {args.demo_for!r}: choose one of {', '.join(BEHAVIOUR_NETWORKS)}"
+        )
+    if args.record is None:
+        raise UsageError("--demo-for marks a recording: give --record FILE.mcap too")
+    if args.expert:
+        from core.learn.expert import EXPERT_BEHAVIOURS
+
+        if args.demo_for not in EXPERT_BEHAVIOURS:
+            raise UsageError(
+                f"--expert: no scripted expert for {args.demo_for}; experts: "
+                f"{', '.join(EXPERT_BEHAVIOURS)}"
+            )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -120,7 +190,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.backend == "p3at":
         if args.record is not None:
             raise UsageError("--record records simulator runs for now; drop it with --backend p3at")
+        if args.demo_for is not None or args.expert:
+            raise UsageError("--demo-for and --expert are for simulator runs (the expert needs "
+                             "the true map); drop them with --backend p3at")  # fmt: skip
         return _run_on_p3at(args)
+    _check_demo(args)
+    overrides = _behaviour_overrides(args)
     if args.backend != "sim":
         raise UsageError(f"--backend {args.backend!r}: choose sim or p3at")
     robot_only = [f for f, v in (("--port", args.port), ("--hub", args.hub)) if v]
@@ -147,6 +222,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     check_beam_model(args.beam_model)
     robot = load_robot(robot_name)
     nav = make_controller(args.controller, robot, args.planner, args.beam_model)
+    _apply_overrides(nav, overrides)
     sim_cfg = sim_config(args.noise, args.seed, args.sensors, robot.name)
     pose: PoseSource = args.pose or ("estimate" if world_map.access_points else "truth")
     if pose == "estimate" and not world_map.access_points:
@@ -156,13 +232,39 @@ def cmd_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     ep_cfg = EpisodeConfig(max_time_s=args.max_time, record=args.plot is not None)
-    recorder = _open_recorder(args, world_map, robot, start, goal, pose) if args.record else None
+    driver = None
+    if args.expert:
+        from core.learn.expert import ScriptedExpert
+
+        driver = ScriptedExpert(args.demo_for)
+        if args.demo_for == "goal_seeking" and args.planner != "none":
+            print(
+                "nfnav: note: under a planner BBFH's goal-seeking input is the heading to the "
+                "plan's carrot, not to the goal the expert steers for; --planner none records "
+                "what BBFH alone sees",
+                file=sys.stderr,
+            )
+    elif args.demo_for is not None:
+        print(
+            "nfnav: note: the navigator drives this run; nfnav train learns only from cycles "
+            "in which someone else drove (add --expert, or drive it in the console)",
+            file=sys.stderr,
+        )
+    recorder = (
+        _open_recorder(args, world_map, robot, start, goal, pose, overrides)
+        if args.record
+        else None
+    )
     try:
         observer = None
         if recorder is not None:
             from core.record import EpisodeRecorder
 
             observer = EpisodeRecorder(recorder)
+            if args.demo_for is not None:
+                recorder.mark_demo(
+                    args.demo_for, who="expert" if args.expert else "navigator", time_s=0.0
+                )
         res = run_episode(
             world_map,
             robot,
@@ -174,6 +276,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             noise_label=args.noise,
             pose_source=pose,
             observer=observer,
+            driver=driver,
         )
         if recorder is not None:
             recorder.write_metadata("nfnav.result", res.to_json())
@@ -189,9 +292,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         out = res.to_json()
         if recording is not None:
             out["recording"] = recording
+        if overrides:
+            out["behaviour_params"] = {k: str(v) for k, v in overrides.items()}
+        if args.demo_for is not None:
+            out["demo_for"] = args.demo_for
+            out["driver"] = "expert" if args.expert else "navigator"
         print(json.dumps(out))
     else:
         _print_run(res)
+        for name, file in overrides.items():
+            print(f"  {name}: {file}")
+        if args.expert:
+            print(f"  driven by the scripted expert for {args.demo_for}")
         if args.plot:
             print(f"plot: {args.plot}")
         if recording is not None:
@@ -211,6 +323,7 @@ def _open_recorder(
     start: StartPose,
     goal: Goal,
     pose: str,
+    overrides: dict[str, Path],
 ) -> Recorder:
     from core.record import Recorder, RecordingError, RecordParams
 
@@ -230,6 +343,11 @@ def _open_recorder(
         "goal": {"name": goal.name, "x_m": goal.x_m, "y_m": goal.y_m},
         "max_time_s": args.max_time,
     }  # fmt: skip
+    if overrides:
+        meta["behaviour_params"] = {k: str(v.resolve()) for k, v in overrides.items()}
+    if args.demo_for is not None:
+        meta["demo_for"] = args.demo_for
+        meta["demo_driver"] = "expert" if args.expert else "navigator"
     try:
         recorder = Recorder(
             args.record, robot=robot, meta=meta, params=RecordParams(overwrite=True)
@@ -282,8 +400,10 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
         raise UsageError("--hard-iron is the hub magnetometer's offset: give --hub URL too")
     check_planner(args.planner)
     check_beam_model(args.beam_model)
+    overrides = _behaviour_overrides(args)
     robot_spec = load_robot("p3at")
     nav = make_controller(args.controller, robot_spec, args.planner, args.beam_model)
+    _apply_overrides(nav, overrides)
     nav.reset(world_map)
     start_pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
     try:

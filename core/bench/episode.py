@@ -36,7 +36,11 @@ navigator thinks) or at the first contact.
 An ``observer`` (:class:`CycleObserver`, e.g. :class:`core.record.EpisodeRecorder`) sees the
 loop at the start, every cycle before its command is sent, and the reason the episode ended
 (``goal reached``, ``within radius``, ``collision``, ``time limit``); it only reads, so
-results are the same with or without one.
+results are the same with or without one. A ``driver`` (:class:`Driver`: an operator's
+stand-in, e.g. the scripted experts of :mod:`core.learn.expert`) drives instead of the
+navigator: its command is the loop's override every cycle it gives one, while the navigator
+still steps (its grid, forces and mode keep up, and a recording marks the cycles as
+overridden), the way teleoperation works in the console.
 """
 
 from __future__ import annotations
@@ -67,6 +71,13 @@ class CycleObserver(Protocol):
     def on_cycle(self, loop: ControlLoop, cycle: Cycle) -> None: ...
 
     def on_end(self, loop: ControlLoop, reason: str) -> None: ...
+
+
+class Driver(Protocol):
+    """Drives in the navigator's place: ``command`` is called once per cycle before the
+    navigator steps; a command overrides the navigator's, None lets the navigator drive."""
+
+    def command(self, loop: ControlLoop) -> Command | None: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -209,6 +220,7 @@ def run_episode(
     noise_label: str = "none",
     pose_source: PoseSource = "truth",
     observer: CycleObserver | None = None,
+    driver: Driver | None = None,
 ) -> EpisodeResult:
     """Run until the navigator reports the goal or ``max_time_s``; see the module docstring.
 
@@ -247,7 +259,8 @@ def run_episode(
         observer.on_start(loop)
     for _ in range(math.ceil(cfg.max_time_s / cfg.control_period_s)):
         # A cycle that finds the goal reached sends nothing: the episode ends there.
-        cycle = loop.cycle(act=False)
+        override = driver.command(loop) if driver is not None else None
+        cycle = loop.cycle(override, act=False)
         if observer is not None:
             observer.on_cycle(loop, cycle)
         step_times.append(cycle.step_time_us)

@@ -4,7 +4,9 @@ Jobs are plain picklable tuples so a process pool (or a Ray cluster, :func:`run_
 ``ray_address``) can run them; results come back in job order, and each episode depends only
 on its job, so a sweep is reproducible whatever the number of workers or where it ran.
 
-A job may carry its episode protocol (``config``, e.g. BARN's), the reference path length
+A job may carry its episode protocol (``config``, e.g. BARN's), network files in place of
+the hand-tuned behaviour networks (``behaviour_params``, ``(name, file)`` pairs:
+:func:`core.nav.behaviour_params.apply_behaviour_params`), the reference path length
 for SPL (``reference_m``, from :func:`attach_references`: A* on the map, once per map, start,
 goal and robot) and BARN's optimal time (``optimal_time_s``) for the BARN score.
 The minimum clearance is sampled every ``clearance_every`` steps (5 by default: every step
@@ -50,6 +52,7 @@ class Job:
     clearance_every: int = 5
     planner: str = "none"
     sensors: str = "sonar"
+    behaviour_params: tuple[tuple[str, str], ...] = ()
 
 
 def make_jobs(
@@ -133,6 +136,10 @@ def attach_references(jobs: Sequence[Job]) -> list[Job]:
 def run_job(job: Job) -> EpisodeResult:
     robot = load_robot(job.robot)
     nav = make_controller(job.controller, robot, job.planner)
+    if job.behaviour_params:
+        from core.nav.behaviour_params import apply_behaviour_params
+
+        apply_behaviour_params(nav, dict(job.behaviour_params))
     sim_cfg = SimConfig(
         noise=parse_noise(job.noise), seed=job.seed, sensors=cast(SensorSet, job.sensors)
     )

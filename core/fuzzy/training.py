@@ -21,7 +21,23 @@ their shoulders), so a large step cannot produce an invalid network.
 
 Least squares: with the premise fixed, ``y`` is linear in the consequent parameters, so
 :func:`fit_consequents_least_squares` solves for all of them at once (optionally with a ridge
-penalty ``ridge * |theta|**2``), keeping each rule's form (constant or linear).
+penalty ``ridge * |theta - prior|**2``, which pulls toward zero or toward given values such as
+a hand-tuned network's), keeping each rule's form (constant or linear).
+
+Adaptive step size (``train_gradient_descent(adaptive=True)`` and :func:`train_hybrid`): the
+"bold driver" rule. A step that lowers the loss is kept and the next one is ``grow`` times
+longer; a step that raises it (or leaves the finite numbers) is undone and the step is
+multiplied by ``shrink``. The training loss therefore never rises, and one learning rate
+serves inputs of very different scales (forces of 0-20, angles of +-180 deg). With
+``keep_order`` a step that would reorder an input's terms along it (by their centres
+``c``: a "small" term passing a "large" one) counts as a failed step, so the terms keep
+their linguistic meaning.
+
+Hybrid learning (:func:`train_hybrid`, ANFIS's rule, Jang 1993): each epoch a forward pass
+fits the consequents by least squares for the current premises, then a backward pass takes
+one steepest-descent step on the premises with those consequents; the step is kept when the
+loss after re-fitting the consequents is lower. The thesis trains by steepest descent alone
+(eqs. 3.8-3.10); least squares for the consequents is the well-known improvement it mentions.
 """
 
 from __future__ import annotations
@@ -41,12 +57,15 @@ __all__ = [
     "mean_squared_error",
     "output_gradients",
     "train_gradient_descent",
+    "train_hybrid",
 ]
 
 FloatArray = npt.NDArray[np.float64]
 
 # Largest factor by which one gradient step may shrink a width (see the module docstring).
 _MAX_SHRINK = 0.01
+# Normalised firings below this are treated as 0 by least squares (fit_consequents_...).
+_NEGLIGIBLE_FIRING = 1e-12
 
 
 def _inputs(net: TSNetwork, x: npt.ArrayLike) -> tuple[FloatArray, bool]:
@@ -139,11 +158,19 @@ def train_gradient_descent(
     epochs: int = 100,
     train_premise: bool = True,
     train_consequent: bool = True,
+    adaptive: bool = False,
+    grow: float = 1.2,
+    shrink: float = 0.5,
+    keep_order: bool = False,
 ) -> tuple[TSNetwork, list[float]]:
     """Full-batch steepest descent on the MSE; returns ``(trained net, loss history)``.
 
     The history has ``epochs + 1`` entries: the loss before each step, then the final loss.
     Raises :class:`TrainingDivergedError` if the loss or a parameter stops being finite.
+    With ``adaptive`` the step size follows the bold-driver rule (module docstring):
+    ``learning_rate`` is the first step's, a rejected step counts as an epoch, the history
+    never rises and nothing diverges; ``keep_order`` (adaptive only) keeps each input's
+    terms in order (module docstring).
     """
     if not learning_rate > 0.0:
         raise ValueError(f"learning_rate must be > 0, got {learning_rate}")
@@ -152,6 +179,20 @@ def train_gradient_descent(
     xb, _ = _inputs(net, x)
     yb = _targets(net, y, xb.shape[0])
     scale = 2.0 / yb.size
+    if adaptive:
+        _check_bold_driver(grow, shrink)
+        return _bold_driver(
+            net,
+            xb,
+            yb,
+            learning_rate,
+            epochs,
+            train_premise,
+            train_consequent,
+            grow,
+            shrink,
+            keep_order,
+        )
     history: list[float] = []
     current = net
     for epoch in range(epochs + 1):
@@ -177,6 +218,144 @@ def train_gradient_descent(
                 f"lower the learning rate (now {learning_rate})"
             )
         current = current.with_parameters(premise, consequent)
+    return current, history
+
+
+def _check_bold_driver(grow: float, shrink: float) -> None:
+    if not grow >= 1.0:
+        raise ValueError(f"grow must be >= 1, got {grow}")
+    if not 0.0 < shrink < 1.0:
+        raise ValueError(f"shrink must be in (0, 1), got {shrink}")
+
+
+def _loss(out: FloatArray, yb: FloatArray) -> float:
+    with np.errstate(over="ignore", invalid="ignore"):
+        return float(np.mean((out - yb) ** 2))
+
+
+def _bold_driver(
+    net: TSNetwork,
+    xb: FloatArray,
+    yb: FloatArray,
+    learning_rate: float,
+    epochs: int,
+    train_premise: bool,
+    train_consequent: bool,
+    grow: float,
+    shrink: float,
+    keep_order: bool,
+) -> tuple[TSNetwork, list[float]]:
+    """Steepest descent whose step grows after a success and shrinks after a failure."""
+    scale = 2.0 / yb.size
+    current = net
+    w_bar, f, out = _compiled.forward(current.compiled, xb)
+    loss = _loss(out, yb)
+    if not math.isfinite(loss):
+        raise TrainingDivergedError(f"{net.name}: the starting loss is {loss}")
+    history = [loss]
+    rate = learning_rate
+    for _ in range(epochs):
+        premise, consequent = _step(
+            current, xb, out - yb, w_bar, f, out, rate * scale, train_premise, train_consequent
+        )
+        accepted = False
+        ordered = not keep_order or _same_order(net, premise)
+        if ordered and np.isfinite(premise).all() and np.isfinite(consequent).all():
+            candidate = current.with_parameters(premise, consequent)
+            c_w, c_f, c_out = _compiled.forward(candidate.compiled, xb)
+            c_loss = _loss(c_out, yb)
+            if math.isfinite(c_loss) and c_loss < loss:
+                current, w_bar, f, out, loss = candidate, c_w, c_f, c_out, c_loss
+                accepted = True
+        rate = rate * grow if accepted else rate * shrink
+        history.append(loss)
+    return current, history
+
+
+def _centre_order(net: TSNetwork, premise: FloatArray) -> list[tuple[int, ...]]:
+    """Per input, the order of its terms along it by their centres ``c`` in ``premise``."""
+    out: list[tuple[int, ...]] = []
+    pos = 0
+    for var in net.inputs:
+        centres = []
+        for _, mf in var.terms:
+            centres.append(premise[pos + (1 if mf.kind == "triangular" else 0)])
+            pos += mf.n_params
+        out.append(tuple(int(i) for i in np.argsort(centres, kind="stable")))
+    return out
+
+
+def _same_order(net: TSNetwork, premise: FloatArray) -> bool:
+    """Whether ``premise`` keeps every input's terms in the order they have in ``net``."""
+    return _centre_order(net, premise) == _centre_order(net, net.premise_vector())
+
+
+def _initial_rate(params: FloatArray, grad: FloatArray, fraction: float) -> float:
+    """The rate whose first step moves ``params`` by ``fraction`` of their RMS size."""
+    g = float(np.sqrt(np.mean(grad**2))) if grad.size else 0.0
+    p = float(np.sqrt(np.mean(params**2))) if params.size else 0.0
+    if not (g > 0.0 and math.isfinite(g)):
+        return fraction
+    return fraction * max(p, 1.0) / g
+
+
+def train_hybrid(
+    net: TSNetwork,
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    epochs: int = 50,
+    learning_rate: float | None = None,
+    ridge: float = 0.0,
+    prior: npt.ArrayLike | None = None,
+    grow: float = 1.2,
+    shrink: float = 0.5,
+    first_step: float = 0.01,
+    keep_order: bool = False,
+) -> tuple[TSNetwork, list[float]]:
+    """ANFIS's hybrid learning (module docstring); returns ``(trained net, loss history)``.
+
+    Each epoch: least squares on the consequents (``ridge`` and ``prior`` as in
+    :func:`fit_consequents_least_squares`), then one bold-driver step on the premises. The
+    history has ``epochs + 1`` entries, the first after the initial least-squares fit, and
+    never rises. ``learning_rate`` is the first premise step's rate; None picks the one
+    whose step moves the premise parameters by ``first_step`` of their RMS size;
+    ``keep_order`` keeps each input's terms in order (module docstring).
+    """
+    if epochs < 0:
+        raise ValueError(f"epochs must be >= 0, got {epochs}")
+    if learning_rate is not None and not learning_rate > 0.0:
+        raise ValueError(f"learning_rate must be > 0, got {learning_rate}")
+    _check_bold_driver(grow, shrink)
+    xb, _ = _inputs(net, x)
+    yb = _targets(net, y, xb.shape[0])
+    scale = 2.0 / yb.size
+    current = fit_consequents_least_squares(net, xb, yb, ridge, prior)
+    w_bar, f, out = _compiled.forward(current.compiled, xb)
+    loss = _loss(out, yb)
+    if not math.isfinite(loss):
+        raise TrainingDivergedError(f"{net.name}: the least-squares fit gave a loss of {loss}")
+    history = [loss]
+    rate = learning_rate
+    for _ in range(epochs):
+        error = out - yb
+        grad = scale * np.einsum("bo,bop->p", error, _premise_gradients(current, xb, w_bar, f, out))
+        premise = current.premise_vector()
+        if rate is None:
+            rate = _initial_rate(premise, grad, first_step)
+        accepted = False
+        with np.errstate(over="ignore", invalid="ignore"):
+            stepped = _project(current, premise - rate * grad)
+        ordered = not keep_order or _same_order(net, stepped)
+        if ordered and np.isfinite(stepped).all():
+            moved = current.with_parameters(stepped, current.consequent_vector())
+            candidate = fit_consequents_least_squares(moved, xb, yb, ridge, prior)
+            c_w, c_f, c_out = _compiled.forward(candidate.compiled, xb)
+            c_loss = _loss(c_out, yb)
+            if math.isfinite(c_loss) and c_loss < loss:
+                current, w_bar, f, out, loss = candidate, c_w, c_f, c_out, c_loss
+                accepted = True
+        rate = rate * grow if accepted else rate * shrink
+        history.append(loss)
     return current, history
 
 
@@ -235,36 +414,73 @@ def _project_one(mf: MembershipFunction, new: FloatArray) -> FloatArray:
 
 
 def fit_consequents_least_squares(
-    net: TSNetwork, x: npt.ArrayLike, y: npt.ArrayLike, ridge: float = 0.0
+    net: TSNetwork,
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    ridge: float = 0.0,
+    prior: npt.ArrayLike | None = None,
 ) -> TSNetwork:
-    """Best consequents for fixed premises: ``min |y(x) - Y|**2 + ridge * |theta|**2``.
+    """Best consequents for fixed premises: ``min |y(x) - Y|**2 + ridge * |theta - prior|**2``.
 
-    Each rule keeps its form (constant or linear in the inputs). Under-determined problems get
-    the minimum-norm solution (``numpy.linalg.lstsq``).
+    ``prior`` is a consequent vector (the layout of :meth:`TSNetwork.consequent_vector`;
+    default zeros), e.g. the hand-tuned network's: the ridge then pulls toward it, and rules
+    the data never fire keep their prior values. Each rule keeps its form (constant or
+    linear in the inputs). Under-determined problems get the solution nearest the prior
+    (the minimum-norm solution of the normal equations, about the prior).
     """
     if ridge < 0.0:
         raise ValueError(f"ridge must be >= 0, got {ridge}")
     xb, _ = _inputs(net, x)
     yb = _targets(net, y, xb.shape[0])
     w_bar, _, _ = _compiled.forward(net.compiled, xb)
+    # Firings below _NEGLIGIBLE_FIRING change no output; flushed to 0 they also keep
+    # subnormal numbers (which LAPACK handles a hundred times slower) out of the solve.
+    w_bar = np.where(w_bar < _NEGLIGIBLE_FIRING, 0.0, w_bar)
     x_aug = np.hstack([np.ones((xb.shape[0], 1)), xb])
     blocks = [
         w_bar[:, i, None] * x_aug if rule.is_linear else w_bar[:, i, None]
         for i, rule in enumerate(net.rules)
     ]
+    widths = [block.shape[1] for block in blocks]
     features = np.hstack(blocks)  # (B, Q) shared by every output
-    targets = yb
+    n_feat = features.shape[1]
+    theta0 = np.zeros((n_feat, net.n_outputs))
+    if prior is not None:
+        theta0 = _to_blocks(net, np.asarray(prior, dtype=np.float64).ravel(), widths)
+    # The normal equations, summed by einsum's own loops: a (B, Q) least-squares solve or
+    # product through multithreaded BLAS takes 100x longer when the cores are busy, while
+    # the (Q, Q) system left is tiny. Directions the data barely excite (singular values
+    # below lstsq's cut-off) keep the prior.
+    targets = yb - np.einsum("bq,qo->bo", features, theta0)
+    gram = np.einsum("bq,br->qr", features, features)
+    rhs = np.einsum("bq,bo->qo", features, targets)
     if ridge > 0.0:
-        n_feat = features.shape[1]
-        features = np.vstack([features, math.sqrt(ridge) * np.eye(n_feat)])
-        targets = np.vstack([yb, np.zeros((n_feat, net.n_outputs))])
-    theta, *_ = np.linalg.lstsq(features, targets, rcond=None)  # (Q, O)
+        gram = gram + ridge * np.eye(n_feat)
+    delta, *_ = np.linalg.lstsq(gram, rhs, rcond=None)  # (Q, O)
+    theta = theta0 + delta
     # Reorder from (rule block, output) to the consequent vector's rule -> output layout.
     values: list[float] = []
     pos = 0
-    for block in blocks:
-        width = block.shape[1]
+    for width in widths:
         for o in range(net.n_outputs):
             values.extend(theta[pos : pos + width, o].tolist())
         pos += width
     return net.with_parameters(net.premise_vector(), np.array(values))
+
+
+def _to_blocks(net: TSNetwork, vector: FloatArray, widths: list[int]) -> FloatArray:
+    """A consequent vector (rule -> output -> coefficients) as the (Q, O) least-squares layout."""
+    if vector.size != sum(widths) * net.n_outputs:
+        raise ValueError(
+            f"{net.name}: prior has {vector.size} values, the consequents "
+            f"{sum(widths) * net.n_outputs}"
+        )
+    out = np.zeros((sum(widths), net.n_outputs))
+    pos_vec = 0
+    pos_row = 0
+    for width in widths:
+        for o in range(net.n_outputs):
+            out[pos_row : pos_row + width, o] = vector[pos_vec : pos_vec + width]
+            pos_vec += width
+        pos_row += width
+    return out

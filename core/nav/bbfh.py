@@ -107,6 +107,13 @@ class BBFHNavigator(NavigatorShell):
     def locked_behaviour(self) -> str | None:
         return None if self._locked_mode is None else MODE_NAMES[self._locked_mode]
 
+    def behaviour_inputs(self) -> dict[str, dict[str, float]]:
+        """What each behaviour network was (or would have been) fed at the last step, by
+        the network's input names and in its units: the sector forces of that step and the
+        heading error to the target (:func:`core.nav.behaviours.behaviour_inputs`). Recorded
+        every cycle (``/nav/behaviour_inputs``), so demonstrations can train the networks."""
+        return self.behaviours.named_inputs(self._forces, self._heading_error_deg)
+
     def explain(self) -> dict[str, object]:
         esc = self.escape.status()
         labels = [r.label for r in self.behaviours.arbiter.rules]

@@ -5,6 +5,11 @@ Each behaviour turns sector forces (and the goal) into a desired heading change
 also the low-level steering controller: a sub-goal is set ``subgoal_distance_m`` ahead at
 heading + turn, and goal seeking steers to it, clamped to the maximum steering angle.
 Degrees are kept here because the networks' memberships are in degrees (``*_deg``).
+
+:func:`behaviour_inputs` says exactly what each behaviour network is fed (the one place
+the navigator, the recorder's ``/nav/behaviour_inputs`` channel and training from
+demonstrations take it from); :meth:`Behaviours.replace` swaps one network for another of
+the same inputs and outputs (a network learned from demonstrations, or edited live).
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from core.fuzzy import Rule, TSNetwork, load_network
+from core.nav.registry import BEHAVIOUR_NETWORKS, NETWORK_NAMES
 from core.nav.sectors import SectorForces
 from core.types import FloatArray
 
@@ -30,6 +36,22 @@ MODE_NAMES = {
 }
 MODE_BY_NAME = {v: k for k, v in MODE_NAMES.items()}
 
+__all__ = [
+    "BEHAVIOUR_NETWORKS",
+    "GOAL_SEEKING",
+    "MODE_BY_NAME",
+    "MODE_NAMES",
+    "NETWORK_NAMES",
+    "OBSTACLE_AVOIDANCE",
+    "WALL_FOLLOWING_LEFT",
+    "WALL_FOLLOWING_RIGHT",
+    "BehaviourOutput",
+    "Behaviours",
+    "behaviour_inputs",
+    "wall_inputs",
+    "wrap_deg",
+]
+
 
 @dataclass(frozen=True, slots=True)
 class BehaviourOutput:
@@ -39,6 +61,33 @@ class BehaviourOutput:
 
 def wrap_deg(angle_deg: float) -> float:
     return (angle_deg + 180.0) % 360.0 - 180.0
+
+
+def wall_inputs(forces: SectorForces, left: bool) -> tuple[float, float]:
+    """Wall following's (side force, front force): West + North-West for the left wall,
+    East + North-East for the right (as the thesis's Stage listing passes them), North."""
+    if left:
+        return forces.west + forces.north_west, forces.north
+    return forces.east + forces.north_east, forces.north
+
+
+def behaviour_inputs(
+    forces: SectorForces, heading_error_deg: float
+) -> dict[str, tuple[float, ...]]:
+    """Each network's input vector (in its inputs' order) for these forces and heading error.
+
+    Goal seeking (both kinds) sees the heading error to the target in degrees, obstacle
+    avoidance the North force, wall following :func:`wall_inputs`, the arbiter (North,
+    West, East, heading error).
+    """
+    return {
+        "goal_seeking": (heading_error_deg,),
+        "goal_seeking_fr": (heading_error_deg,),
+        "obstacle_avoidance": (forces.north,),
+        "wall_following_left": wall_inputs(forces, True),
+        "wall_following_right": wall_inputs(forces, False),
+        "arbiter": (forces.north, forces.west, forces.east, heading_error_deg),
+    }
 
 
 class Behaviours:
@@ -51,17 +100,45 @@ class Behaviours:
         self.wall_following_left: TSNetwork = load_network(files["wall_following_left"])
         self.wall_following_right: TSNetwork = load_network(files["wall_following_right"])
         self.arbiter: TSNetwork = load_network(files["arbiter"])
-        # The arbiter's rules again with one-hot consequents (wall right, avoid, wall left,
-        # goal): one fast evaluation gives each mode's summed normalised firing.
-        self._votes = TSNetwork(
-            "arbiter_votes",
-            self.arbiter.inputs,
-            ["wall_following_right", "obstacle_avoidance", "wall_following_left", "goal_seeking"],
-            [
-                Rule(r.antecedent, _one_hot(round(r.consequent[0]) + 1, 4), label=r.label)
-                for r in self.arbiter.rules
-            ],
-        )
+        #: Where each network came from (a file path), updated by :meth:`replace`.
+        self.sources: dict[str, str] = {name: str(files[name]) for name in NETWORK_NAMES}
+        self._votes = _arbiter_votes(self.arbiter)
+
+    def network(self, name: str) -> TSNetwork:
+        """The network called ``name`` (one of :data:`NETWORK_NAMES`)."""
+        if name not in NETWORK_NAMES:
+            raise ValueError(f"unknown network {name!r}: choose one of {', '.join(NETWORK_NAMES)}")
+        net: TSNetwork = getattr(self, name)
+        return net
+
+    def replace(self, name: str, net: TSNetwork, source: str = "") -> None:
+        """Use ``net`` for ``name`` from now on; it must take the same inputs (names, in
+        order) and give the same outputs as the network it replaces, because the navigator
+        feeds it by position. ValueError saying what differs otherwise."""
+        current = self.network(name)
+        have = [v.name for v in net.inputs], list(net.outputs)
+        want = [v.name for v in current.inputs], list(current.outputs)
+        if have != want:
+            raise ValueError(
+                f"{name}: the network {net.name!r} takes inputs {have[0]} and gives outputs "
+                f"{have[1]}; {name} needs inputs {want[0]} and outputs {want[1]}"
+            )
+        votes = _arbiter_votes(net) if name == "arbiter" else self._votes
+        setattr(self, name, net)
+        self._votes = votes
+        self.sources[name] = source or f"<{net.name}>"
+
+    def named_inputs(
+        self, forces: SectorForces, heading_error_deg: float
+    ) -> dict[str, dict[str, float]]:
+        """:func:`behaviour_inputs` of the behaviour networks, keyed by each network's input
+        names (``{"wall_following_left": {"side_force": .., "front_force": ..}, ...}``)."""
+        vectors = behaviour_inputs(forces, heading_error_deg)
+        out: dict[str, dict[str, float]] = {}
+        for name in BEHAVIOUR_NETWORKS:
+            variables = self.network(name).inputs
+            out[name] = {v.name: float(x) for v, x in zip(variables, vectors[name], strict=True)}
+        return out
 
     def steer(self, turn_deg: float, max_steering_deg: float) -> float:
         """Low-level steering: goal seeking toward a sub-goal at heading + turn.
@@ -96,12 +173,8 @@ class Behaviours:
         return BehaviourOutput(turn_deg=sign * turn, speed_factor=(speed_out + 1.0) / 2.0)
 
     def follow_wall(self, forces: SectorForces, left: bool) -> BehaviourOutput:
-        if left:
-            side = forces.west + forces.north_west
-            (turn,) = self.wall_following_left.evaluate_one((side, forces.north))
-        else:
-            side = forces.east + forces.north_east
-            (turn,) = self.wall_following_right.evaluate_one((side, forces.north))
+        net = self.wall_following_left if left else self.wall_following_right
+        (turn,) = net.evaluate_one(wall_inputs(forces, left))
         return BehaviourOutput(turn_deg=turn, speed_factor=1.0)
 
     def arbitrate(
@@ -126,6 +199,20 @@ class Behaviours:
         """Normalised firing of each of the 81 arbiter rules (for explanations)."""
         _, firing = self.arbiter.firing((forces.north, forces.west, forces.east, heading_error_deg))
         return firing
+
+
+def _arbiter_votes(arbiter: TSNetwork) -> TSNetwork:
+    """The arbiter's rules again with one-hot consequents (wall right, avoid, wall left,
+    goal): one fast evaluation gives each mode's summed normalised firing."""
+    return TSNetwork(
+        "arbiter_votes",
+        arbiter.inputs,
+        ["wall_following_right", "obstacle_avoidance", "wall_following_left", "goal_seeking"],
+        [
+            Rule(r.antecedent, _one_hot(round(r.consequent[0]) + 1, 4), label=r.label)
+            for r in arbiter.rules
+        ],
+    )
 
 
 def _one_hot(index: int, size: int) -> tuple[float, ...]:

@@ -139,6 +139,11 @@ class CRBCNavigator(NavigatorShell):
         self._command = Command.stop()
         self._last_error = ""
 
+    def behaviour_inputs(self) -> dict[str, dict[str, float]]:
+        """What each behaviour network was fed at the last step (as BBFH's, from the forces
+        of the sonar scan): recorded on ``/nav/behaviour_inputs``."""
+        return self.behaviours.named_inputs(self._forces, self._heading_error_deg)
+
     def explain(self) -> dict[str, object]:
         esc = self.escape.status()
         return {

@@ -13,6 +13,19 @@ if TYPE_CHECKING:
     from core.nav.base import Navigator
     from core.robots import RobotSpec
 
+#: The behaviour networks of BBFH (and CRBC), in the order ``bbfh.json`` lists them; the
+#: arbiter is not one. Here, not in :mod:`core.nav.behaviours`, so the command line can
+#: list them without loading the networks' code.
+BEHAVIOUR_NETWORKS = (
+    "goal_seeking",
+    "goal_seeking_fr",
+    "obstacle_avoidance",
+    "wall_following_left",
+    "wall_following_right",
+)
+#: Every network a navigator with behaviours loads: the behaviours and the arbiter.
+NETWORK_NAMES = (*BEHAVIOUR_NETWORKS, "arbiter")
+
 
 def _bbfh(robot: RobotSpec) -> Navigator:
     from core.nav.bbfh import BBFHNavigator

@@ -30,6 +30,7 @@ topic                       schema                  written
 ``/nav/cmd``                nfnav.Command           every cycle: the navigator's own
 ``/nav/state``              nfnav.NavState          every cycle: mode, stop reason ...
 ``/nav/explain``            nfnav.Explain           every cycle: ``explain()`` in SI
+``/nav/behaviour_inputs``   nfnav.BehaviourInputs   every cycle: each behaviour network's inputs
 ``/imu``                    nfnav.Imu               each IMU sample the localiser took
 ``/rssi``                   nfnav.Rssi              each RSSI round the localiser took
 ``/loc/covariance``         nfnav.LocaliserCovariance  every cycle with a localiser
@@ -42,6 +43,13 @@ The sonar ring is one point cloud per cycle rather than a LaserScan per sonar: o
 instead of sixteen (a third of the bytes and of the time), drawn where the echoes are, and
 each point keeps its beam's exact ``range``, ``fresh`` and ``echo`` flags as fields.
 Attachments: ``robot.json`` (the robot spec), ``map.json`` (nfnav's map format).
+
+Demonstrations: :meth:`Recorder.mark_demo` writes a ``demo`` event naming the behaviour an
+operator (or a scripted expert) is demonstrating; ``nfnav run --demo-for NAME`` also puts
+``demo_for`` in the ``nfnav`` metadata; :func:`demo_segments` reads the marked stretches
+back and :func:`behaviour_input_values` a network's inputs in its own units.
+``/nav/behaviour_inputs`` and ``/cmd`` of the cycles in which the navigator was overridden
+(``/nav/state``) are the training pairs (:mod:`core.learn`).
 """
 
 from __future__ import annotations
@@ -60,14 +68,18 @@ from core.record.frame import (
 from core.record.reader import (
     ChannelInfo,
     Recording,
+    behaviour_input_values,
+    demo_segments,
     grid_cells,
     point_fields,
     read_recording,
     yaw_of,
 )
-from core.record.writer import Recorder, RecorderStats, RecordParams
+from core.record.writer import DEMO_END, DEMO_EVENT, Recorder, RecorderStats, RecordParams
 
 __all__ = [
+    "DEMO_END",
+    "DEMO_EVENT",
     "ChannelInfo",
     "EpisodeRecorder",
     "GridView",
@@ -81,6 +93,8 @@ __all__ = [
     "Recording",
     "RecordingError",
     "RssiRecord",
+    "behaviour_input_values",
+    "demo_segments",
     "frame_from_cycle",
     "grid_cells",
     "grid_view",

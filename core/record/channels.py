@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     import foxglove
 
 __all__ = [
+    "BEHAVIOUR_INPUTS",
     "CHANNELS",
     "CMD",
     "EVENTS",
@@ -58,6 +59,7 @@ CMD = "/cmd"
 NAV_CMD = "/nav/cmd"
 NAV_STATE = "/nav/state"
 EXPLAIN = "/nav/explain"
+BEHAVIOUR_INPUTS = "/nav/behaviour_inputs"
 IMU = "/imu"
 RSSI = "/rssi"
 LOC_COVARIANCE = "/loc/covariance"
@@ -95,6 +97,11 @@ CHANNELS: tuple[ChannelSpec, ...] = (
     ChannelSpec(NAV_CMD, schemas.COMMAND, "every cycle: the navigator's own command"),
     ChannelSpec(NAV_STATE, schemas.NAV_STATE, "every cycle"),
     ChannelSpec(EXPLAIN, schemas.EXPLAIN, "every cycle (unless turned off)"),
+    ChannelSpec(
+        BEHAVIOUR_INPUTS,
+        schemas.BEHAVIOUR_INPUTS,
+        "every cycle of a controller with behaviour networks (BBFH, CRBC)",
+    ),
     ChannelSpec(IMU, schemas.IMU, "every IMU sample the localiser took"),
     ChannelSpec(RSSI, schemas.RSSI, "every RSSI round the localiser took"),
     ChannelSpec(LOC_COVARIANCE, schemas.LOC_COVARIANCE, "every cycle with a localiser"),

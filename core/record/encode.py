@@ -384,6 +384,10 @@ class FrameEncoder:
         if frame.explain is not None:
             explained = si_explain(frame.explain, self._si_rules)
             out.append((ch.EXPLAIN, ns, {"timestamp": st, **explained}))
+        if frame.behaviour_inputs is not None:
+            inputs = si_explain(frame.behaviour_inputs, self._si_rules)
+            msg = {"timestamp": st, "controller": frame.controller, "behaviours": inputs}
+            out.append((ch.BEHAVIOUR_INPUTS, ns, msg))
         for imu in frame.imu:
             out.append(_imu(imu.time_s, imu.accel_mps2, imu.gyro_radps, imu.mag_ut))
         for r in frame.rssi:

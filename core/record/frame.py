@@ -1,7 +1,8 @@
 """What one control cycle hands the recorder: :class:`RecordFrame`, and how to build it.
 
 A frame is the union of what :class:`core.loop.Cycle` carries (observation, commands, poses,
-estimate), what the navigator exposes (``explain()``, its plan, its certainty grid) and what
+estimate), what the navigator exposes (``explain()``, its plan, its certainty grid, its behaviour
+networks' inputs) and what
 only the caller knows (odometry, the IMU and RSSI readings since the last frame, the robot
 link, the collision count). :func:`frame_from_cycle` builds it for ``nfnav run`` and, later,
 the console's session, so both record the same channels.
@@ -84,6 +85,9 @@ class RecordFrame:
     ``true_pose`` is the simulator's pose (on a robot: the odometry), ``nav_pose`` the pose
     the navigator drove on. ``plan_points_m`` is None without a planner and ``()`` while the
     planner has no path. ``stop_reason`` is '' while the command sent moves the robot.
+    ``behaviour_inputs``: what each behaviour network was fed this cycle, by network and
+    input name in the network's units (BBFH's ``behaviour_inputs()``; None for controllers
+    without behaviour networks).
     """
 
     time_s: float
@@ -109,6 +113,7 @@ class RecordFrame:
     link: Mapping[str, object] | None = None
     collisions: int | None = None
     stop_reason: str = ""
+    behaviour_inputs: Mapping[str, Mapping[str, float]] | None = None
 
 
 def grid_view(navigator: object) -> GridView | None:
@@ -122,6 +127,17 @@ def grid_view(navigator: object) -> GridView | None:
     if cells is None or params is None or origin is None:
         return None
     return GridView(cells, (float(origin[0]), float(origin[1])), params.cell_m, params.limit)
+
+
+def _behaviour_inputs(navigator: object) -> Mapping[str, Mapping[str, float]] | None:
+    """The local controller's ``behaviour_inputs()``, or None when it has none."""
+    from core.plan.navigator import local_controller
+
+    fn = getattr(local_controller(navigator), "behaviour_inputs", None)
+    if not callable(fn):
+        return None
+    value = fn()
+    return value if isinstance(value, Mapping) else None
 
 
 def _plan_points(navigator: object) -> tuple[tuple[float, float], ...] | None:
@@ -203,4 +219,5 @@ def frame_from_cycle(
         link=link,
         collisions=collisions,
         stop_reason=stop_reason,
+        behaviour_inputs=_behaviour_inputs(navigator),
     )

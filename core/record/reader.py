@@ -9,7 +9,9 @@ log-time order as ``(time_s, message)``.
 
 Helpers decode the packed fields: :func:`grid_cells` (a ``foxglove.Grid``),
 :func:`point_fields` (a ``foxglove.PointCloud``: the sonar ranges) and :func:`yaw_of`
-(a pose's heading from its quaternion).
+(a pose's heading from its quaternion); :func:`behaviour_input_values` reads a network's
+inputs from a ``/nav/behaviour_inputs`` message in the network's units, and
+:func:`demo_segments` the stretches marked as demonstrations (``demo`` events).
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ from core.record.errors import RecordingError
 __all__ = [
     "ChannelInfo",
     "Recording",
+    "behaviour_input_values",
+    "demo_segments",
     "grid_cells",
     "point_fields",
     "read_recording",
@@ -273,3 +277,40 @@ def grid_cells(message: dict[str, Any]) -> tuple[npt.NDArray[np.uint8], tuple[fl
         (float(position["x"]), float(position["y"])),
         float(message["cell_size"]["x"]),
     )
+
+
+def behaviour_input_values(
+    message: dict[str, Any], network: str, names: tuple[str, ...] | list[str]
+) -> tuple[float, ...]:
+    """The inputs ``names`` of ``network`` in a ``/nav/behaviour_inputs`` message, in the
+    network's units: an input named ``*_deg`` is read from the message's ``*_rad`` (the
+    recording is in SI) and converted back. NaN for an input the message lacks."""
+    values = message.get("behaviours", {}).get(network, {})
+    out: list[float] = []
+    for name in names:
+        value = values.get(name)
+        if value is None and name.endswith("_deg"):
+            rad = values.get(name[: -len("_deg")] + "_rad")
+            value = None if rad is None else math.degrees(float(rad))
+        out.append(math.nan if value is None else float(value))
+    return tuple(out)
+
+
+def demo_segments(recording: Recording) -> list[tuple[float, float, str, str]]:
+    """``(start_s, end_s, behaviour, who)`` of each stretch of ``recording`` marked as a
+    demonstration (:meth:`core.record.Recorder.mark_demo`), in time order; ``end_s`` is the
+    next mark's time (or infinity). An ``end`` mark closes a stretch without starting one."""
+    from core.record.writer import DEMO_END, DEMO_EVENT
+
+    marks = [
+        (t, str(m.get("detail", "")), str(m.get("who") or ""))
+        for t, m in recording.get("/events")
+        if m.get("kind") == DEMO_EVENT
+    ]
+    marks.sort(key=lambda item: item[0])
+    out: list[tuple[float, float, str, str]] = []
+    for i, (t, behaviour, who) in enumerate(marks):
+        end = marks[i + 1][0] if i + 1 < len(marks) else math.inf
+        if behaviour and behaviour != DEMO_END:
+            out.append((t, end, behaviour, who))
+    return out

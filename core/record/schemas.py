@@ -11,10 +11,11 @@ Two kinds:
   spells out the line primitive in full (the only primitive nfnav sends) and leaves the other
   primitive lists as arrays of objects, always sent empty.
 * nfnav's own types (``nfnav.*``) where no well-known type fits: commands, the navigator's
-  state and ``explain()``, IMU and RSSI readings, the localiser's covariance, the robot link
-  and operator/event markers. Field names carry their SI unit (``speed_mps``,
-  ``heading_error_rad``); angles are radians even where ``explain()`` speaks degrees (the
-  recorder converts ``*_deg`` keys to ``*_rad`` and ``*_ms``/``*_us`` to ``*_s``).
+  state, ``explain()`` and its behaviour networks' inputs, IMU and RSSI readings, the
+  localiser's covariance, the robot link and operator/event markers. Field names carry their
+  SI unit (``speed_mps``, ``heading_error_rad``); angles are radians even where ``explain()``
+  speaks degrees (the recorder converts ``*_deg`` keys to ``*_rad`` and ``*_ms``/``*_us`` to
+  ``*_s``).
 
 Each schema is plain data (a dict), built from the small helpers below so every type is
 declared once.
@@ -27,6 +28,7 @@ from typing import Any
 Schema = dict[str, Any]
 
 __all__ = [
+    "BEHAVIOUR_INPUTS",
     "COMMAND",
     "EVENT",
     "EXPLAIN",
@@ -444,6 +446,29 @@ EXPLAIN: Schema = {
 }
 
 
+BEHAVIOUR_INPUTS: Schema = _obj(
+    "nfnav.BehaviourInputs",
+    "what each behaviour network of the navigator was fed this cycle (BBFH's "
+    "behaviour_inputs()): per network, its input names with their values, the same numbers "
+    "whichever behaviour was active or whoever drove, so a cycle in which an operator drove "
+    "pairs these inputs with the command sent (training from demonstrations). Forces are "
+    "dimensionless; '*_deg' inputs are written as '*_rad' (radians).",
+    {
+        "timestamp": _STAMP,
+        "controller": _str("the local controller (bbfh, crbc)"),
+        "behaviours": {
+            "type": "object",
+            "description": "network name (goal_seeking, obstacle_avoidance, "
+            "wall_following_left, ...) -> {input name: value}",
+            "additionalProperties": {
+                "type": "object",
+                "additionalProperties": {"type": ["number", "null"]},
+            },
+        },
+    },
+)
+
+
 def _xyz(prefix: str, unit: str, what: str) -> dict[str, Schema]:
     return {f"{prefix}_{a}_{unit}": _num(f"{what}, {a} (body FRD)") for a in "xyz"}
 
@@ -523,8 +548,8 @@ EVENT: Schema = _obj(
     {
         "timestamp": _STAMP,
         "kind": _str(
-            "teleop, mode, map_edit, escape, replan, recovery, collision, goal, override, "
-            "plan_status, stop, ..."
+            "teleop, mode, map_edit, demo, escape, replan, recovery, collision, goal, "
+            "override, plan_status, stop, ..."
         ),
         "detail": _str("what happened, in words or compact JSON"),
         "who": {"type": ["string", "null"], "description": "who did it (operator name, ...)"},

@@ -46,10 +46,15 @@ if TYPE_CHECKING:
     from core.maps.model import Map
     from core.robots import RobotSpec
 
-__all__ = ["FORMAT_VERSION", "RecordParams", "Recorder", "RecorderStats"]
+__all__ = ["DEMO_END", "DEMO_EVENT", "FORMAT_VERSION", "RecordParams", "Recorder", "RecorderStats"]
 
 #: The layout of nfnav recordings (channels, schemas, metadata); bumped when it changes.
 FORMAT_VERSION = 1
+
+#: The event kind that marks a demonstration (:meth:`Recorder.mark_demo`): its detail is the
+#: behaviour the demonstration is for, or :data:`DEMO_END` where it stops.
+DEMO_EVENT = "demo"
+DEMO_END = "end"
 
 Compression = Literal["zstd", "lz4", "none"]
 
@@ -245,6 +250,15 @@ class Recorder:
             raise ValueError("an event needs a kind (teleop, mode, map_edit, stop, ...)")
         at = self._last_time_s if time_s is None else time_s
         self._log(event_messages(at, kind, detail, who, 3 if warning else 2))
+
+    def mark_demo(self, behaviour: str, who: str = "operator", time_s: float | None = None) -> None:
+        """Mark that from ``time_s`` on (default: the last cycle's time) ``who`` drives a
+        demonstration for ``behaviour`` (``wall_following_left``, ...), until the next mark;
+        ``behaviour=DEMO_END`` ends it. ``nfnav train`` takes, from each marked stretch of a
+        recording, the cycles in which the navigator was overridden (``/nav/state``)."""
+        if not behaviour:
+            raise ValueError(f"a demo mark needs a behaviour name (or {DEMO_END!r})")
+        self.event(DEMO_EVENT, behaviour, who, time_s)
 
     def write_map(self, world_map: Map) -> None:
         """The map as the ``map.json`` attachment (nfnav's map format) and a /map scene."""

@@ -54,7 +54,7 @@ COMMAND_PATHS = _command_paths(build_parser())
 def test_every_command_is_covered() -> None:
     names = {p[0] for p in COMMAND_PATHS if p}
     expected = {"run", "bench", "serve", "bench-server", "loc-bench", "orient-bench"}
-    assert names >= expected | {"emulate", "calibrate", "export"}
+    assert names >= expected | {"emulate", "calibrate", "export", "train", "bench-learn"}
     assert ["emulate", "p3at"] in COMMAND_PATHS and ["emulate", "hub"] in COMMAND_PATHS
 
 
