@@ -20,6 +20,8 @@ from core.record.schemas import Schema
 if TYPE_CHECKING:
     import foxglove
 
+    from core.robots import RobotSpec
+
 __all__ = [
     "BEHAVIOUR_INPUTS",
     "CHANNELS",
@@ -109,6 +111,17 @@ CHANNELS: tuple[ChannelSpec, ...] = (
     ChannelSpec(EVENTS, schemas.EVENT, "on each event"),
     ChannelSpec(LOG, schemas.LOG, "on each event (Foxglove's log panel)"),
 )
+
+
+def sensor_metadata(robot: RobotSpec) -> dict[str, dict[str, str]]:
+    """The channel metadata a robot's sensors add (ranges, sonar count), by topic."""
+    sonar = {
+        "max_range_m": repr(robot.sonar_max_range_m),
+        "min_range_m": repr(robot.sonar_min_range_m),
+        "count": str(len(robot.sonars)),
+    }
+    laser = {} if robot.laser is None else {"max_range_m": repr(robot.laser.max_range_m)}
+    return {SONAR: sonar, LASER: laser}
 
 
 def open_channels(

@@ -172,14 +172,8 @@ class Recorder:
             ) from None
         except OSError as exc:
             raise RecordingError(f"cannot create {self.path}: {exc.strerror or exc}") from None
-        sonar_meta = {
-            "max_range_m": repr(robot.sonar_max_range_m),
-            "min_range_m": repr(robot.sonar_min_range_m),
-            "count": str(len(robot.sonars)),
-        }
-        laser_meta = {} if robot.laser is None else {"max_range_m": repr(robot.laser.max_range_m)}
         self._channels: dict[str, foxglove.Channel] = ch.open_channels(
-            self._context, metadata={ch.SONAR: sonar_meta, ch.LASER: laser_meta}
+            self._context, metadata=ch.sensor_metadata(robot)
         )
         self._json = msgspec.json.Encoder(enc_hook=_enc_hook)
         self._encoder = FrameEncoder(robot, self.params.encode)
