@@ -44,6 +44,56 @@ IntArray = npt.NDArray[np.int64]
 SQRT2 = math.sqrt(2.0)
 
 
+def heap_pop(heap_f: FloatArray, heap_i: IntArray, size: int) -> int:
+    """Remove the minimum of a binary heap of ``size`` entries (keys ``heap_f``, items
+    ``heap_i``) and return its item; the heap then has ``size - 1`` entries."""
+    cur = int(heap_i[0])
+    size -= 1
+    if size > 0:
+        last_f = heap_f[size]
+        last_i = heap_i[size]
+        k = 0
+        while True:
+            child = 2 * k + 1
+            if child >= size:
+                break
+            if child + 1 < size and heap_f[child + 1] < heap_f[child]:
+                child += 1
+            if heap_f[child] >= last_f:
+                break
+            heap_f[k] = heap_f[child]
+            heap_i[k] = heap_i[child]
+            k = child
+        heap_f[k] = last_f
+        heap_i[k] = last_i
+    return cur
+
+
+def heap_push(
+    heap_f: FloatArray, heap_i: IntArray, size: int, key: float, item: int
+) -> tuple[FloatArray, IntArray]:
+    """Add ``item`` with ``key`` to a heap of ``size`` entries; returns the arrays, grown
+    (doubled) when they were full."""
+    if size == heap_f.shape[0]:
+        nf = np.empty(2 * size, dtype=np.float64)
+        ni = np.empty(2 * size, dtype=np.int64)
+        nf[:size] = heap_f[:size]
+        ni[:size] = heap_i[:size]
+        heap_f = nf
+        heap_i = ni
+    k = size
+    while k > 0:
+        par = (k - 1) // 2
+        if heap_f[par] <= key:
+            break
+        heap_f[k] = heap_f[par]
+        heap_i[k] = heap_i[par]
+        k = par
+    heap_f[k] = key
+    heap_i[k] = item
+    return heap_f, heap_i
+
+
 def astar_cost(
     cost: FloatArray,
     start_r: int,
@@ -76,25 +126,8 @@ def astar_cost(
     found = False
     while size > 0:
         # pop the minimum
-        cur = heap_i[0]
+        cur = heap_pop(heap_f, heap_i, size)
         size -= 1
-        if size > 0:
-            last_f = heap_f[size]
-            last_i = heap_i[size]
-            k = 0
-            while True:
-                child = 2 * k + 1
-                if child >= size:
-                    break
-                if child + 1 < size and heap_f[child + 1] < heap_f[child]:
-                    child += 1
-                if heap_f[child] >= last_f:
-                    break
-                heap_f[k] = heap_f[child]
-                heap_i[k] = heap_i[child]
-                k = child
-            heap_f[k] = last_f
-            heap_i[k] = last_i
         if closed[cur]:
             continue
         if cur == goal:
@@ -130,27 +163,8 @@ def astar_cost(
                 ar = abs(nr - goal_r)
                 ac = abs(nc - goal_c)
                 h = heuristic_weight * ((SQRT2 - 1.0) * min(ar, ac) + max(ar, ac))
-                if size == cap:
-                    cap *= 2
-                    nf = np.empty(cap, dtype=np.float64)
-                    ni = np.empty(cap, dtype=np.int64)
-                    nf[:size] = heap_f[:size]
-                    ni[:size] = heap_i[:size]
-                    heap_f = nf
-                    heap_i = ni
-                # push (sift up)
-                f = new + h
-                k = size
+                heap_f, heap_i = heap_push(heap_f, heap_i, size, new + h, nxt)
                 size += 1
-                while k > 0:
-                    par = (k - 1) // 2
-                    if heap_f[par] <= f:
-                        break
-                    heap_f[k] = heap_f[par]
-                    heap_i[k] = heap_i[par]
-                    k = par
-                heap_f[k] = f
-                heap_i[k] = nxt
     if not found:
         return np.empty((0, 2), dtype=np.int64), math.inf
     length = 1
@@ -188,25 +202,8 @@ def dijkstra_cost(cost: FloatArray, sources: IntArray, cell_m: float) -> FloatAr
         heap_i[size] = src
         size += 1
     while size > 0:
-        cur = heap_i[0]
+        cur = heap_pop(heap_f, heap_i, size)
         size -= 1
-        if size > 0:
-            last_f = heap_f[size]
-            last_i = heap_i[size]
-            k = 0
-            while True:
-                child = 2 * k + 1
-                if child >= size:
-                    break
-                if child + 1 < size and heap_f[child + 1] < heap_f[child]:
-                    child += 1
-                if heap_f[child] >= last_f:
-                    break
-                heap_f[k] = heap_f[child]
-                heap_i[k] = heap_i[child]
-                k = child
-            heap_f[k] = last_f
-            heap_i[k] = last_i
         if closed[cur]:
             continue
         closed[cur] = True
@@ -232,25 +229,8 @@ def dijkstra_cost(cost: FloatArray, sources: IntArray, cell_m: float) -> FloatAr
             new = dc + (0.5 * (cell_m * step8[m])) * (cc + cn)
             if new < dist[nxt]:
                 dist[nxt] = new
-                if size == cap:
-                    cap *= 2
-                    nf = np.empty(cap, dtype=np.float64)
-                    ni = np.empty(cap, dtype=np.int64)
-                    nf[:size] = heap_f[:size]
-                    ni[:size] = heap_i[:size]
-                    heap_f = nf
-                    heap_i = ni
-                k = size
+                heap_f, heap_i = heap_push(heap_f, heap_i, size, new, nxt)
                 size += 1
-                while k > 0:
-                    par = (k - 1) // 2
-                    if heap_f[par] <= new:
-                        break
-                    heap_f[k] = heap_f[par]
-                    heap_i[k] = heap_i[par]
-                    k = par
-                heap_f[k] = new
-                heap_i[k] = nxt
     return dist.reshape(rows, cols)
 
 
@@ -327,9 +307,12 @@ def _compile() -> tuple[SearchFn | None, SmoothFn | None, DijkstraFn | None]:
     except ImportError:
         return None, None, None
     jit = numba.njit(cache=True, nogil=True)
-    global segment_cost  # the compiled smoother calls the compiled segment cost
+    global segment_cost, heap_pop, heap_push  # the compiled kernels call compiled helpers
     plain_segment = segment_cost
     segment_cost = jit(plain_segment)
+    inline = numba.njit(cache=True, nogil=True, inline="always")  # as fast as written out
+    heap_pop = inline(heap_pop)
+    heap_push = inline(heap_push)
     smooth = cast(SmoothFn, jit(smooth_indices))
     return cast(SearchFn, jit(astar_cost)), smooth, cast(DijkstraFn, jit(dijkstra_cost))
 
