@@ -38,6 +38,7 @@ __all__ = [
     "dijkstra_cost",
     "segment_cost",
     "smooth_indices",
+    "warm_up",
 ]
 
 IntArray = npt.NDArray[np.int64]
@@ -318,3 +319,14 @@ def _compile() -> tuple[SearchFn | None, SmoothFn | None, DijkstraFn | None]:
 
 
 COMPILED, SMOOTH_COMPILED, DIJKSTRA_COMPILED = _compile()
+
+
+def warm_up() -> None:
+    """Load (or compile) A*, the smoother and the Dijkstra sweep on a 3x3 grid, in this
+    process, so no control cycle pays for it (a no-op without numba)."""
+    if COMPILED is None or SMOOTH_COMPILED is None or DIJKSTRA_COMPILED is None:
+        return
+    cost = np.ones((3, 3))
+    COMPILED(cost, 0, 0, 2, 2, 100, 1.0)
+    SMOOTH_COMPILED(cost, 0.0, 0.0, 1.0, np.array([[0.5, 0.5], [1.5, 1.5], [2.5, 2.5]]), 60)
+    DIJKSTRA_COMPILED(cost, np.array([8], dtype=np.int64), 1.0)

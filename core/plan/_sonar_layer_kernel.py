@@ -25,7 +25,7 @@ import numpy.typing as npt
 
 from core.types import BoolArray, FloatArray
 
-__all__ = ["ANY_COMPILED", "COMPILED", "MODEL_SIZE", "any_at_least", "sweep"]
+__all__ = ["ANY_COMPILED", "COMPILED", "MODEL_SIZE", "any_at_least", "sweep", "warm_up"]
 
 L_HIT, L_FREE, L_MIN, L_MAX, L_OCCUPIED = 0, 1, 2, 3, 4
 ARC_HALF_M, FREE_GAP_M, SIGMA_FRACTION, SUSPECT_HIT_W, SUSPECT_FREE_W = 5, 6, 7, 8, 9
@@ -402,3 +402,10 @@ def _compile() -> tuple[SweepFn | None, AnyFn | None]:
 
 
 COMPILED, ANY_COMPILED = _compile()
+
+
+def warm_up() -> None:
+    """Load (or compile) the disc query in this process (a no-op without numba). The
+    sweep warms with a real layer (:meth:`core.plan.sonar_layer.SonarLayer.update`)."""
+    if ANY_COMPILED is not None:
+        ANY_COMPILED(np.zeros((3, 3)), 1.0, 0.0, 0.0, 1.0, 1.5, 1.5, 1.0)

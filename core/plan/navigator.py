@@ -50,6 +50,8 @@ import numpy as np
 
 from core.maps.model import Map
 from core.nav.base import Navigator
+from core.plan import _search_kernel as search_kernel
+from core.plan import _sonar_layer_kernel as sonar_layer_kernel
 from core.plan.costmap import Costmap, Frame, frame_around, frame_of_map, static_layer
 from core.plan.follower import PathFollower
 from core.plan.guard import SpinGuard
@@ -242,7 +244,7 @@ class PlannedNavigator:
 
     # -- internals ------------------------------------------------------------------------
     def _warm_up(self) -> None:
-        """Load (or compile) the layer's, search's and smoother's kernels on a tiny grid:
+        """Load (or compile) every compiled kernel the planner uses, on tiny grids:
         numba does that on first use, which would otherwise stall the first control cycle
         for about a second. The layer is reset to its real frame at the run's first step."""
         frame = Frame((-0.5, -0.5), (10, 10), self.params.cell_m)
@@ -252,6 +254,8 @@ class PlannedNavigator:
             Observation(0.0, Pose2D(0.0, 0.0), np.full(n, 0.3), np.ones(n, dtype=bool), None)
         )
         plan_path(np.ones(frame.shape), frame, (-0.45, -0.45), (0.45, 0.45))
+        search_kernel.warm_up()  # the hybrid planner's Dijkstra too
+        sonar_layer_kernel.warm_up()
 
     def _setup(self, obs: Observation, goal: XY) -> None:
         p = self.params
