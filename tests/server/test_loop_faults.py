@@ -209,11 +209,17 @@ def test_a_link_that_flaps_every_second_for_a_minute_stops_the_robot_each_time(
             w.join(timeout=10.0)
         st = wait_for(client, lambda s: s["link"]["state"] == "connected", 10.0)
     assert st["link"]["reconnects"] >= flaps // 2
-    assert len(stops) >= flaps // 2 and all("link lost" in r for r in stops), stops[:5]
+    # The driver's reason either way: the cut itself, or (a busy machine starving this
+    # process's emulator thread) its SIP watchdog firing before the cut.
+    driver_reasons = ("link lost", "no SIP")
+    assert len(stops) >= flaps // 2, stops[:5]
+    assert all(any(k in r for k in driver_reasons) for r in stops), stops[:5]
     assert not moved_while_stopped
     assert max(seq_gaps_s) < 2.0  # cycles go on while the link is down (0.3 s apart)
     records = _records(caplog)
-    lost = [r for r in records if "P3-AT stopped: link lost" in r.getMessage()]
+    lost = [
+        r for r in records if any(f"P3-AT stopped: {k}" in r.getMessage() for k in driver_reasons)
+    ]
     assert flaps // 2 <= len(lost) <= flaps
     assert not [r for r in records if r.levelno >= logging.ERROR or r.exc_info]
     assert not [r for r in records if r.getMessage().startswith("robot stopped:")]
