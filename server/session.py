@@ -91,6 +91,7 @@ _MAX_BATCH_WALL_S = 0.02  # at speed=max, yield to the websockets at least this 
 _CYCLE_INTERVALS = 16384  # about 27 minutes of cycles at 10 Hz
 _GIVE_WAY_S = 0.05  # longest a cycle waits for callers to take the lock first
 _GIVE_WAY_POLL_S = 0.0002
+_VIEWS_WANTED_S = 1.0  # the control thread builds the state while it was read this recently
 _JOIN_TIMEOUT_S = 5.0  # a cycle, or a driver call the robot does not answer, ends by then
 
 
@@ -185,6 +186,9 @@ class RobotSession:
         self.trajectory: deque[tuple[float, float, float, float]] = deque(maxlen=_TRAJECTORY_POINTS)
         self._state_cache: tuple[int, dict[str, object]] | None = None
         self._grid_cache: tuple[int, GridFrame | None] | None = None
+        self._views_read_s = -math.inf  # when a viewer or a REST call last read the state
+        self._in_cycle = False  # the control thread is inside a cycle (under the lock)
+        self._publish_after_cycle = False  # the cycle touched: publish once it is over
         #: Held for each control cycle and by every change to the session (see the module
         #: docstring). Re-entrant: one change may call another (load_map resets).
         self.lock = threading.RLock()
@@ -279,6 +283,14 @@ class RobotSession:
         with self.lock:
             self.seq += 1
             self.stamp_unix_s = time.time()
+            if self._in_cycle:
+                self._publish_after_cycle = True  # once the cycle is over (_cycle_locked)
+                return
+        self._announce()
+
+    def _announce(self) -> None:
+        """Wake the control thread and the websocket senders for the newest state (any
+        thread): :meth:`touch` without a new ``seq``."""
         self._wake.set()
         loop = self._event_loop
         if loop is None or threading.get_ident() == self._event_loop_thread:
@@ -940,7 +952,21 @@ class RobotSession:
                 # Paused, reset or finished while this thread waited for the lock: the
                 # cycle it meant to run belongs to a run that is no longer going.
                 return
-            self._guarded_cycle()
+            self._in_cycle = True
+            try:
+                self._guarded_cycle()
+            finally:
+                self._in_cycle = False
+            if not self._publish_after_cycle:
+                return
+            self._publish_after_cycle = False
+            if self._views_wanted():
+                # Paced and watched: the viewers' state and grid frame are built here, once
+                # per cycle and after all of it, in the thread that holds the lock anyway,
+                # so the event loop reads them without taking it (a cycle never waits for
+                # a viewer's state to be built).
+                self._cache_views()
+        self._announce()
 
     def _run_simulation(self) -> None:
         period = self.settings.control_period_s
@@ -999,9 +1025,28 @@ class RobotSession:
             last = now
 
     # -- what clients see -------------------------------------------------------------------
-    @_locked
+    def _views_wanted(self) -> bool:
+        """Whether the control thread should build the viewers' state each cycle: paced
+        (flat out, cycles far outnumber the states anyone reads) and read in the last
+        second."""
+        paced = self.hardware or self.speed_factor is not None
+        return paced and time.monotonic() - self._views_read_s < _VIEWS_WANTED_S
+
+    def _cache_views(self) -> None:
+        self._state_locked()
+        self._grid_frame_locked()
+
     def grid_frame(self) -> GridFrame | None:
-        """The certainty grid as sent to viewers, cached per ``seq`` (read, never changed)."""
+        """The certainty grid as sent to viewers, cached per ``seq`` (read, never changed).
+        The newest one is returned without the lock when it is built already."""
+        self._views_read_s = time.monotonic()
+        cached = self._grid_cache  # one read: the tuple is replaced, never changed
+        if cached is not None and cached[0] == self.seq:
+            return cached[1]
+        return self._grid_frame_locked()
+
+    @_locked
+    def _grid_frame_locked(self) -> GridFrame | None:
         if self._grid_cache is not None and self._grid_cache[0] == self.seq:
             return self._grid_cache[1]
         frame = self._grid_frame()
@@ -1019,9 +1064,17 @@ class RobotSession:
             quantise(cells), (float(origin[0]), float(origin[1])), params.cell_m, params.limit
         )
 
-    @_locked
     def state(self) -> dict[str, object]:
-        """The newest state (see :mod:`server.telemetry`), cached per ``seq``."""
+        """The newest state (see :mod:`server.telemetry`), cached per ``seq``; returned
+        without the lock when it is built already (read, never changed)."""
+        self._views_read_s = time.monotonic()
+        cached = self._state_cache
+        if cached is not None and cached[0] == self.seq:
+            return cached[1]
+        return self._state_locked()
+
+    @_locked
+    def _state_locked(self) -> dict[str, object]:
         if self._state_cache is not None and self._state_cache[0] == self.seq:
             return self._state_cache[1]
         clean = build_state(self)

@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 from core.sim.config import LaserSnapshot
 from core.types import Command, Pose2D
@@ -129,8 +129,28 @@ def finite_json(value: object, digits: int = 5) -> object:
     """A copy of nested data: non-finite floats become ``None``, others are rounded.
 
     Rounding to ``digits`` decimals (10 um, 10 urad) keeps the wire small and lets
-    unchanged values compare equal, so deltas leave them out.
+    unchanged values compare equal, so deltas leave them out. The plain types are told
+    apart by ``type(...) is`` before the abstract checks: a state has about a thousand
+    values, and this walk is most of the time it takes to build (``x - x == 0`` is false
+    exactly for infinities and NaN).
     """
+    t = type(value)
+    if t is float:
+        f = cast(float, value)
+        return round(f, digits) if f - f == 0.0 else None
+    if t is int or t is str or t is bool or value is None:
+        return value
+    if t is list or t is tuple:
+        return [
+            (round(v, digits) if v - v == 0.0 else None)
+            if type(v) is float
+            else finite_json(v, digits)
+            for v in cast(Sequence[Any], value)
+        ]
+    if t is dict:
+        return {
+            str(k): finite_json(v, digits) for k, v in cast(dict[object, object], value).items()
+        }
     if isinstance(value, float):
         return round(value, digits) if math.isfinite(value) else None
     if isinstance(value, Mapping):
