@@ -13,29 +13,34 @@ from core.drivers.emulator import DeviceServer, EmulatorConfig, P3ATDevice
 from core.maps import load_map
 from core.maps.model import Bounds, Map, rectangle
 from core.types import Pose2D
+from tests.drivers.emulator_helpers import emulator_process
 
 
 @pytest.mark.parametrize("pty", [False, True], ids=["tcp", "pty"])
-def test_run_on_the_emulated_robot_reaches_the_goal_of_a_built_in_map(capsys, pty):
+def test_run_on_the_emulated_robot_reaches_the_goal_of_a_built_in_map(capsys, tmp_path, pty):
     """The built-in autolab16 scenario (about a minute of real time): the emulator serves
-    the same world, the navigator sees it only through the P3-AT's sonar and odometry."""
+    the same world, the navigator sees it only through the P3-AT's sonar and odometry.
+
+    The robot is ``nfnav emulate`` in a process of its own, as a real one is: beside this
+    one on a busy machine, its SIPs must not wait for this process's interpreter lock."""
     world = load_map(default_maps_dir() / "autolab16.json")
     ((start_name, goal_name),) = [(s.name, g.name) for s, g in world.scenario_pairs()][:1]
-    start, goal = world.start(start_name), world.goal(goal_name)
-    pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
-    with DeviceServer(P3ATDevice(world, pose, EmulatorConfig()), port=0, pty=pty) as srv:
+    goal = world.goal(goal_name)
+    where = ["--pty"] if pty else ["--tcp", "0"]
+    args = ["p3at", *where, "--map", "autolab16", "--start", start_name, "--report"]
+    with emulator_process([*args, "--duration", "600"], tmp_path / "emulator.log") as child:
         code = main(
-            ["run", "--backend", "p3at", "--port", srv.url, "--map", "autolab16",
+            ["run", "--backend", "p3at", "--port", child.urls["p3at"], "--map", "autolab16",
              "--max-time", "150", "--json"]
         )  # fmt: skip
-        with srv.lock:
-            true = srv.device.true_pose
-            collisions = srv.device.simulator.collisions
+        child.stop()
+        report = child.report()
     out = json.loads(capsys.readouterr().out)
     assert code == 0 and out["success"] is True and out["backend"] == "p3at"
     assert out["stop_reason"] == "goal reached" and out["steps"] > 100
-    assert math.hypot(true.x_m - goal.x_m, true.y_m - goal.y_m) < 0.8
-    assert collisions == 0
+    true = report["true_pose"]
+    assert math.hypot(true["x_m"] - goal.x_m, true["y_m"] - goal.y_m) < 0.8
+    assert report["collisions"] == 0
 
 
 def test_run_on_p3at_needs_a_port(capsys):

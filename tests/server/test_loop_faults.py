@@ -163,7 +163,11 @@ def test_a_link_that_flaps_every_second_for_a_minute_stops_the_robot_each_time(
         done = threading.Event()
         stops: list[str] = []
         moved_while_stopped: list[float] = []
+        windows: list[bool] = []  # per 0.3 s watch: stopped throughout or not
         seq_gaps_s: list[float] = []
+        # The operator's requests for teleop: [sent, answered] (monotonic s; answered is
+        # inf until the answer came). The mode changed somewhere in between.
+        teleop_asked: list[list[float]] = []
 
         def operator() -> None:
             last_seq, last_change = -1, time.monotonic()
@@ -178,7 +182,10 @@ def test_a_link_that_flaps_every_second_for_a_minute_stops_the_robot_each_time(
                     stops.append(str(st["stop_reason"]))
                 mode = st["mode"]
                 if mode == "stop" and st["link"]["state"] == "connected":
+                    asked = [time.monotonic(), math.inf]
+                    teleop_asked.append(asked)
                     client.put("/api/mode", json={"mode": "teleop"}, headers=AUTH)
+                    asked[1] = time.monotonic()
                 elif mode == "teleop":
                     client.post(
                         "/api/teleop", json={"speed_mps": 0.2, "turn_rate_radps": 0.6},
@@ -188,6 +195,7 @@ def test_a_link_that_flaps_every_second_for_a_minute_stops_the_robot_each_time(
 
         def watch_robot() -> None:  # the robot may coast, but never speed up, when stopped
             while not done.is_set():
+                since = time.monotonic()
                 st = client.get("/api/state").json()
                 with srv.lock:
                     v0 = abs(srv.device.motion.speed_mps)
@@ -195,7 +203,14 @@ def test_a_link_that_flaps_every_second_for_a_minute_stops_the_robot_each_time(
                 with srv.lock:
                     v1 = abs(srv.device.motion.speed_mps)
                 again = client.get("/api/state").json()
-                if st["mode"] == "stop" and again["mode"] == "stop" and v1 > v0 + 0.02:
+                until = time.monotonic()
+                # Stopped at both ends of the window is not stopped throughout when the
+                # operator's teleop request may have landed in between (and the next cut
+                # stopped the robot again).
+                chosen = any(a <= until and b >= since for a, b in list(teleop_asked))
+                stopped = st["mode"] == "stop" and again["mode"] == "stop" and not chosen
+                windows.append(stopped)
+                if stopped and v1 > v0 + 0.02:
                     moved_while_stopped.append(v1)
 
         workers = [threading.Thread(target=f, daemon=True) for f in (operator, watch_robot)]
@@ -215,6 +230,7 @@ def test_a_link_that_flaps_every_second_for_a_minute_stops_the_robot_each_time(
     assert len(stops) >= flaps // 2, stops[:5]
     assert all(any(k in r for k in driver_reasons) for r in stops), stops[:5]
     assert not moved_while_stopped
+    assert sum(windows) >= 10, f"only {sum(windows)} of {len(windows)} windows were stopped"
     assert max(seq_gaps_s) < 2.0  # cycles go on while the link is down (0.3 s apart)
     records = _records(caplog)
     lost = [
