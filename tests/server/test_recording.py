@@ -17,6 +17,7 @@ from fastapi.testclient import TestClient
 
 from core.record import read_recording, yaw_of
 from tests.server.conftest import AUTH, TOKEN, make_client
+from tests.server.test_run import RUN_DEADLINE_S
 
 ALICE = {"Authorization": f"Bearer {TOKEN}", "X-Nfnav-Client": "alice-laptop"}
 BOB = {"Authorization": f"Bearer {TOKEN}", "X-Nfnav-Client": "bob-tablet"}
@@ -232,7 +233,11 @@ def test_every_run_recorded_and_a_broken_folder_does_not_stop_the_next_run(
     with make_client(tmp_path, record=str(folder)) as client:  # serve --record DIR, speed max
         r = client.post("/api/run/start", headers=AUTH)
         assert r.status_code == 200
-        st = wait_for(client, lambda s: s["run_state"] == "finished" and s["record"]["last_file"])
+        st = wait_for(
+            client,
+            lambda s: s["run_state"] == "finished" and s["record"]["last_file"],
+            RUN_DEADLINE_S,
+        )
         first = folder / st["record"]["last_file"]
         assert st["record"]["recording"] is False  # the run's end ended its recording
         rec = read_recording(first)
@@ -246,7 +251,7 @@ def test_every_run_recorded_and_a_broken_folder_does_not_stop_the_next_run(
         folder.write_text("in the way")
         client.post("/api/run/reset", headers=AUTH)
         assert client.post("/api/run/start", headers=AUTH).status_code == 200
-        st = wait_for(client, lambda s: s["run_state"] == "finished")
+        st = wait_for(client, lambda s: s["run_state"] == "finished", RUN_DEADLINE_S)
         assert st["record"]["recording"] is False
         assert "recording the run failed" in st["record"]["error"]
         assert "record folder" in st["record"]["error"]

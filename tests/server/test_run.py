@@ -8,6 +8,10 @@ from fastapi.testclient import TestClient
 
 from tests.server.conftest import AUTH
 
+# A whole run flat out takes seconds on a quiet machine; a loaded one may give this
+# process a fraction of a core. What such a test checks is where the run ends, not when.
+RUN_DEADLINE_S = 120.0
+
 
 def wait_for(client: TestClient, pred: object, timeout_s: float = 20.0) -> dict[str, object]:
     assert callable(pred)
@@ -17,7 +21,9 @@ def wait_for(client: TestClient, pred: object, timeout_s: float = 20.0) -> dict[
         if pred(st):
             return st
         time.sleep(0.05)
-    raise AssertionError(f"condition not met in {timeout_s} s; last state {st['run_state']}")
+    raise AssertionError(
+        f"condition not met in {timeout_s} s; last state {st['run_state']} at t={st['time_s']} s"
+    )
 
 
 def test_defaults_are_idle_and_stop(client: TestClient) -> None:
@@ -36,7 +42,7 @@ def test_control_needs_the_token(client: TestClient) -> None:
 def test_start_reaches_the_goal(client: TestClient) -> None:
     r = client.post("/api/run/start", headers=AUTH)
     assert r.status_code == 200 and r.json()["mode"] == "auto"
-    st = wait_for(client, lambda s: s["run_state"] == "finished")
+    st = wait_for(client, lambda s: s["run_state"] == "finished", RUN_DEADLINE_S)
     goal, pose = st["goal_xy_m"], st["pose_true"]
     assert isinstance(goal, list) and isinstance(pose, dict)
     gx, gy = goal
