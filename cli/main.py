@@ -9,6 +9,7 @@
     nfnav emulate      a simulated P3-AT or sensor hub over its real protocol
     nfnav calibrate    the sensor hub's magnetometer hard iron
     nfnav export       a recording (run --record) as CSV files and plots
+    nfnav replay       a recording played back in the console
     nfnav train        a behaviour network fitted to recorded demonstrations
     nfnav bench-learn  learned behaviour networks against the hand-tuned ones
 
@@ -36,6 +37,7 @@ from cli.commands import (
     export,
     loc_bench,
     orient_bench,
+    replay,
     run,
     serve,
     train,
@@ -54,6 +56,7 @@ COMMANDS = (
     emulate,
     calibrate,
     export,
+    replay,
     train,
     bench_learn,
 )

@@ -11,6 +11,7 @@ stays the one judge of values (its 422 ``detail`` says what to change).
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import threading
 import time
@@ -27,6 +28,8 @@ from pydantic import BaseModel, ValidationError
 from client.errors import ProtocolError, RequestTimeoutError, ServerUnreachableError, api_error
 from client.models import (
     AccessPointAdded,
+    BehaviourOut,
+    BehavioursOut,
     ControllerOut,
     GoalSet,
     Grid,
@@ -52,6 +55,7 @@ from client.models import (
 from client.routes import ROUTES
 from server.schemas import (
     AccessPointIn,
+    BehaviourUseIn,
     ControllerIn,
     GoalIn,
     LeaseIn,
@@ -563,6 +567,41 @@ class Client:
         if dest is not None:
             Path(dest).write_bytes(data)
         return data
+
+    # -- behaviour networks -----------------------------------------------------------------
+    def list_behaviours(self) -> BehavioursOut:
+        """Every network of BBFH: the set it drives on (``hand-tuned`` or a file's name) and
+        the sets it may, with their membership functions and fit errors."""
+        return self._model("list_behaviours", BehavioursOut)
+
+    def get_behaviour(self, name: str) -> BehaviourOut:
+        return self._model("get_behaviour", BehaviourOut, path={"name": name})
+
+    def use_behaviour(self, name: str, use: str) -> BehaviourOut:
+        """Drive ``name`` on ``use`` (``hand-tuned`` or a loaded file's name) from the next
+        cycle (needs the token and the lease)."""
+        body = _body(BehaviourUseIn, use=use)
+        return self._model("use_behaviour", BehaviourOut, path={"name": name}, body=body)
+
+    def load_behaviour_set(
+        self, name: str, network: str | Path | Mapping[str, Any], *, file: str | None = None
+    ) -> BehaviourOut:
+        """Load a network file (a path, or its parsed JSON) ``nfnav train`` wrote as a set of
+        ``name``, named ``file`` (default: the path's file name); switch to it with
+        :meth:`use_behaviour`."""
+        if isinstance(network, Mapping):
+            document: Mapping[str, Any] = network
+        else:
+            path = Path(network)
+            document = json.loads(path.read_text(encoding="utf-8"))
+            file = file or path.name
+        return self._model(
+            "load_behaviour_set",
+            BehaviourOut,
+            path={"name": name},
+            document=document,
+            query={"file": file},
+        )
 
     # -- streams ----------------------------------------------------------------------------
     def telemetry(self, *, rate_hz: float | None = None, open_timeout_s: float = 10.0) -> Telemetry:

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from server.schemas import (
+    BehaviourOut,
+    BehavioursOut,
     ControllerOut,
     LeaseOut,
     MapList,
@@ -29,6 +31,8 @@ from server.wire import PoseOut, StateOut, WorldMsg
 
 __all__ = [
     "AccessPointAdded",
+    "BehaviourOut",
+    "BehavioursOut",
     "ControllerOut",
     "GoalSet",
     "Grid",

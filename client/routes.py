@@ -16,6 +16,9 @@ from pydantic import BaseModel
 
 from server.schemas import (
     AccessPointIn,
+    BehaviourOut,
+    BehavioursOut,
+    BehaviourUseIn,
     ControllerIn,
     ControllerOut,
     GoalIn,
@@ -125,6 +128,15 @@ ROUTES: dict[str, Route] = {
     "stop_record": Route("POST", "/api/record/stop", response=RecordOut),
     "list_recordings": Route("GET", "/api/recordings", response=RecordingList),
     "download_recording": Route("GET", "/api/recordings/{name}"),
+    # behaviour networks: hand-tuned or learned, switched live
+    "list_behaviours": Route("GET", "/api/behaviours", response=BehavioursOut),
+    "get_behaviour": Route("GET", "/api/behaviours/{name}", response=BehaviourOut),
+    "use_behaviour": Route(
+        "PUT", "/api/behaviours/{name}", body=BehaviourUseIn, response=BehaviourOut
+    ),
+    "load_behaviour_set": Route(
+        "POST", "/api/behaviours/{name}/sets", response=BehaviourOut, query=("file",)
+    ),
 }
 
 #: (method, path) of server operations the client does not wrap, with the reason.
@@ -136,4 +148,12 @@ NOT_COVERED: dict[tuple[str, str], str] = {
     ("PUT", "/api/params/membership"): "tuning panel: BBFH membership functions",
     ("GET", "/api/params/localiser"): "tuning panel: the localiser's filter noises",
     ("PUT", "/api/params/localiser"): "tuning panel: the localiser's filter noises",
+    # Playback of a recording exists only in a console started by `nfnav replay`; scripts
+    # read recordings directly (core.record.read_recording, core.record.replay.Timeline).
+    ("GET", "/api/replay"): "replay console only: its timeline panel",
+    ("POST", "/api/replay/play"): "replay console only: its timeline panel",
+    ("POST", "/api/replay/pause"): "replay console only: its timeline panel",
+    ("PUT", "/api/replay/speed"): "replay console only: its timeline panel",
+    ("PUT", "/api/replay/seek"): "replay console only: its timeline panel",
+    ("POST", "/api/replay/step"): "replay console only: its timeline panel",
 }

@@ -2,7 +2,8 @@
 
 ``create_app(settings)`` builds one robot session (the simulator, or a P3-AT it connects to
 for ``backend="p3at"``; navigator from ``core.nav.registry``; control loop) and starts its
-run-loop task with the app's lifespan.
+run-loop task with the app's lifespan; ``create_app(settings, replayed)`` (``nfnav replay``)
+shows a recording instead (:mod:`server.replay`), its clock task living as long as the app.
 Every error (those of :mod:`server.errors`, FastAPI's validation errors, unknown paths,
 oversized bodies) becomes ``{"type": "error", "detail": ...}`` with its status code
 (:mod:`server.api.responses`); the protections of :mod:`server.api.security` (security
@@ -11,7 +12,9 @@ unhandled exception) wrap the app. At start, temporary files that interrupted sa
 the maps and data folders are removed.
 With ``settings.foxglove_port`` the live Foxglove server (:mod:`server.foxglove_live`) starts
 here, on loopback, and is fed by the session's recording hub; with ``settings.record_dir``
-the record folder is made (or refused) here.
+the record folder is made (or refused) here, and the network files of
+``settings.behaviour_params`` are read (:mod:`server.behaviour_sets`), before any robot is
+connected.
 With ``settings.viser`` the 3D view (:mod:`server.viser_view`) runs for the app's lifetime
 too. The built web client (``server/web_dist``, built from ``web/``), when
 present, is served at ``/``.
@@ -25,7 +28,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fastapi import FastAPI
 
@@ -37,8 +40,21 @@ from core.maps import Map, MapFormatError, load_map
 from core.plan import make_controller
 from core.robots import load_robot, robot_names
 from server.api.responses import errors, install_error_handlers
-from server.api.routes import lease, maps, mode, params, record, run, state, tuning, world
+from server.api.routes import (
+    behaviours,
+    lease,
+    maps,
+    mode,
+    params,
+    record,
+    replay,
+    run,
+    state,
+    tuning,
+    world,
+)
 from server.api.security import RateLimiter, install_security
+from server.behaviour_sets import load_flag_sets
 from server.foxglove_live import LiveFoxglove, LiveFoxgloveError
 from server.maps_store import MapStore
 from server.page import mount_page
@@ -48,12 +64,18 @@ from server.view3d_proxy import router as view3d_router
 from server.viser_view import ViewParams, ViserView
 from server.ws import router as ws_router
 
+if TYPE_CHECKING:
+    import uvicorn
+
+    from server.replay import ReplaySource
+
 __all__ = [
     "build_openapi",
     "connect_hardware",
     "create_app",
     "default_web_dir",
     "resolve_map_spec",
+    "uvicorn_config",
 ]
 
 _log = logging.getLogger(__name__)
@@ -126,10 +148,38 @@ def _add_routes(app: FastAPI) -> None:
     # The Host check (400) and the body limit (413: a bodyless route too, when a client sends
     # a body anyway) answer on every route before it runs, so every operation declares them.
     everywhere = errors(400, 413)
-    for module in (run, mode, world, maps, params, tuning, state, lease, record):
+    for module in (
+        run,
+        mode,
+        world,
+        maps,
+        params,
+        tuning,
+        behaviours,
+        state,
+        lease,
+        record,
+        replay,
+    ):
         app.include_router(module.router, responses=everywhere)
     app.include_router(ws_router)
     app.include_router(view3d_router, responses=everywhere)
+
+
+def uvicorn_config(app: FastAPI, settings: Settings, **where: Any) -> uvicorn.Config:
+    """How every command serves the console: the sans-I/O websocket implementation, and
+    permessage-deflate only when ``settings.ws_compression`` asks for it (with many viewers
+    it is most of the event loop's time). ``where``: uvicorn's host and port, when the
+    caller does not hand it a bound socket."""
+    import uvicorn
+
+    return uvicorn.Config(
+        app,
+        log_level="warning",
+        ws="websockets-sansio",
+        ws_per_message_deflate=settings.ws_compression,
+        **where,
+    )
 
 
 def build_openapi() -> dict[str, Any]:
@@ -139,12 +189,15 @@ def build_openapi() -> dict[str, Any]:
     return app.openapi()
 
 
-def create_app(settings: Settings) -> FastAPI:
-    world_map = resolve_map_spec(settings.map_spec)
+def create_app(settings: Settings, replayed: ReplaySource | None = None) -> FastAPI:
+    """The console's app. With ``replayed`` (``nfnav replay``) it shows that recording: the
+    session is made of the recording's map and robot and never runs (the routes that act on
+    a robot answer 409), and the websocket and the state routes show the replay."""
+    world_map = resolve_map_spec(settings.map_spec) if replayed is None else replayed.map
     # A robot backend drives the robot it is: the map's robot is the simulator's choice.
     default_robot = "p3at" if settings.backend == "p3at" else world_map.robot
     robot_name = settings.robot or default_robot
-    if robot_name not in robot_names():
+    if replayed is None and robot_name not in robot_names():
         raise SettingsError(f"robot {robot_name!r}: choose one of {', '.join(robot_names())}")
     if settings.backend == "p3at" and robot_name != "p3at":
         raise SettingsError(
@@ -153,7 +206,10 @@ def create_app(settings: Settings) -> FastAPI:
         )
     _remove_stray_temp_files(settings)
     _check_record_dir(settings)
-    robot = load_robot(robot_name)
+    # Network files of --behaviour-params, read before a robot is connected: a bad one
+    # stops the start-up (SettingsError naming the flag and the file) with nothing to undo.
+    learned = load_flag_sets(settings)
+    robot = load_robot(robot_name) if replayed is None else replayed.robot
     if settings.backend == "p3at":
         # Load the navigator's compiled kernels before the link is up: that takes about a
         # second of CPU on a cold start, which would starve the driver's reader thread while
@@ -161,7 +217,7 @@ def create_app(settings: Settings) -> FastAPI:
         make_controller(settings.controller, robot, settings.planner).reset(world_map)
     hardware = connect_hardware(settings)
     try:
-        session = RobotSession(settings, world_map, robot, hardware)
+        session = RobotSession(settings, world_map, robot, hardware, learned=learned)
     except BaseException:
         if hardware is not None:
             hardware.close()
@@ -178,7 +234,10 @@ def create_app(settings: Settings) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
-        session.ensure_task()
+        if replayed is None:
+            session.ensure_task()
+        else:
+            replayed.start()  # the recording's clock; the session's loop never runs
         if view is not None:
             view.start()
         try:
@@ -186,6 +245,8 @@ def create_app(settings: Settings) -> FastAPI:
         finally:
             if view is not None:
                 await view.close()
+            if replayed is not None:
+                await replayed.close()
             await session.close()
 
     app = FastAPI(
@@ -196,6 +257,7 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.state.settings = settings
     app.state.session = session
+    app.state.replay = replayed
     app.state.viser = view
     app.state.store = MapStore(default_maps_dir(), settings.maps_dir)
     app.state.lease_limiter = RateLimiter(settings.lease_rate_per_s, settings.lease_burst)

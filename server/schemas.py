@@ -12,14 +12,24 @@ from typing import Annotated, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, WithJsonSchema
 from pydantic_core import PydanticCustomError
 
+from server.wire import ReplayState
+
 __all__ = [
     "DISPLAY_NAME_MAX_CHARS",
     "DISPLAY_NAME_PATTERN",
+    "REPLAY_MAX_SPEED",
+    "REPLAY_MIN_SPEED",
     "AccessPointIn",
+    "BehaviourInputOut",
+    "BehaviourOut",
+    "BehaviourUseIn",
+    "BehavioursOut",
     "ControllerIn",
     "ControllerOut",
     "ErrorOut",
+    "FitOut",
     "GoalIn",
+    "InputCurvesOut",
     "LeaseIn",
     "LeaseOut",
     "LocaliserNoiseIn",
@@ -31,6 +41,7 @@ __all__ = [
     "ModeIn",
     "ModeOut",
     "MoveIn",
+    "NetworkSetOut",
     "ObstacleIn",
     "ObstacleOut",
     "Ok",
@@ -41,12 +52,18 @@ __all__ = [
     "RecordOut",
     "RecordingList",
     "RecordingSummary",
+    "ReplayOut",
+    "ReplaySeekIn",
+    "ReplaySpeedIn",
+    "ReplayStepIn",
+    "RmseOut",
     "RunOut",
     "SessionOut",
     "SpeedIn",
     "StartIn",
     "TeleopIn",
     "TeleopOut",
+    "TermCurveOut",
     "TermEdit",
     "TermSpec",
     "TrajectoryOut",
@@ -391,3 +408,128 @@ class RecordingList(_Model):
     type: Literal["recording_list"] = "recording_list"
     folder: str | None
     recordings: list[RecordingSummary] = Field(description="newest first")
+
+
+#: The playback speeds a replay accepts (× real time).
+REPLAY_MIN_SPEED = 0.1
+REPLAY_MAX_SPEED = 20.0
+
+
+class ReplayOut(ReplayState):
+    """The replay (``GET /api/replay`` and the answer of every playback control): the
+    state's ``replay`` key."""
+
+    type: Literal["replay"] = "replay"
+
+
+class ReplaySpeedIn(_Model):
+    type: Literal["replay_speed"] = "replay_speed"
+    speed: float = Field(
+        ge=REPLAY_MIN_SPEED,
+        le=REPLAY_MAX_SPEED,
+        description=f"× real time, {REPLAY_MIN_SPEED:g} to {REPLAY_MAX_SPEED:g}",
+        examples=[2.0],
+    )
+
+
+class ReplaySeekIn(_Model):
+    type: Literal["replay_seek"] = "replay_seek"
+    time_s: float = Field(
+        description="the recording's time to show (s, its own clock; clamped to its span): "
+        "the cycle at or before it",
+        examples=[12.5],
+    )
+
+
+class ReplayStepIn(_Model):
+    type: Literal["replay_step"] = "replay_step"
+    cycles: int = Field(
+        default=1,
+        ge=-10_000,
+        le=10_000,
+        description="cycles to move: 1 forward, -1 back (stops at either end)",
+        examples=[1, -1],
+    )
+
+
+# -- behaviour networks: hand-tuned and learned (server.behaviour_sets) ----------------------
+
+
+class BehaviourUseIn(_Model):
+    type: Literal["behaviour_use"] = "behaviour_use"
+    use: str = Field(
+        description="the set to drive on: hand-tuned, or a loaded file's name",
+        examples=["hand-tuned", "wf_learned.json"],
+    )
+
+
+class TermCurveOut(_Model):
+    label: str
+    kind: str = Field(examples=["gaussian", "sigmoid", "triangular"])
+    params: list[float] = Field(description="in the input's unit, in the kind's order")
+    mu: list[float] = Field(description="the membership at each of the input's x samples")
+
+
+class InputCurvesOut(_Model):
+    name: str = Field(examples=["side_force"])
+    terms: list[TermCurveOut]
+
+
+class RmseOut(_Model):
+    before: list[float | None] = Field(description="per output, the starting network's")
+    after: list[float | None] = Field(description="per output, the learned network's")
+
+
+class FitOut(_Model):
+    """How a learned network was fitted (its file's ``fit``): RMSE per output in the
+    output's unit on the training and the held-out pairs (null: no pairs)."""
+
+    method: str = Field(examples=["hybrid"])
+    outputs: list[str]
+    train: RmseOut
+    held_out: RmseOut
+    pairs: int | None
+    train_pairs: int | None
+    held_out_pairs: int | None
+    demo_s: float | None
+    demos: list[str] = Field(description="the demonstrations' file names")
+
+
+class NetworkSetOut(_Model):
+    type: Literal["network_set"] = "network_set"
+    name: str = Field(examples=["hand-tuned", "wf_learned.json"])
+    origin: Literal["hand-tuned", "command-line", "upload"]
+    active: bool
+    version: int
+    comment: str
+    loaded_by: str | None = Field(description="who loaded it into the console (uploads)")
+    fit: FitOut | None = Field(description="null for a network nobody fitted (hand-tuned)")
+    inputs: list[InputCurvesOut] = Field(description="the membership functions per input")
+
+
+class BehaviourInputOut(_Model):
+    name: str = Field(examples=["side_force"])
+    x: list[float] = Field(description="where every set's curves are sampled (input's unit)")
+
+
+class BehaviourOut(_Model):
+    """One network of BBFH (a behaviour or the arbiter): the set it drives on and the sets
+    it may drive on, each with its membership functions sampled at the same points."""
+
+    type: Literal["behaviour"] = "behaviour"
+    name: str = Field(examples=["wall_following_left"])
+    active: str = Field(description="hand-tuned, or the file's name")
+    in_use: bool = Field(
+        description="the running controller has behaviour networks (bbfh, crbc): the active "
+        "set drives now; otherwise it will once such a controller runs"
+    )
+    inputs: list[BehaviourInputOut]
+    outputs: list[str]
+    sets: list[NetworkSetOut]
+
+
+class BehavioursOut(_Model):
+    type: Literal["behaviours"] = "behaviours"
+    controller: str
+    version: int = Field(description="the parameters' version (a switch changes it)")
+    behaviours: list[BehaviourOut]

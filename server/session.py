@@ -42,23 +42,24 @@ import contextlib
 import functools
 import logging
 import math
-import sys
 import tempfile
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Concatenate, ParamSpec, TypeVar
+from typing import Any, Concatenate, ParamSpec, TypeVar
 
 import server
 from core.drivers.backend import P3ATRobot
+from core.fuzzy import TSNetwork
 from core.loc.localiser import Estimate
 from core.loop import ComponentFault, Cycle
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
-from core.nav.registry import controller_names
+from core.nav.behaviour_params import has_behaviour_networks, install_behaviour_networks
+from core.nav.registry import NETWORK_NAMES, controller_names
 from core.nav.sonar_grid import SonarGridUpdater
 from core.plan import PLANNER_MODES, PlannedNavigator, PlannerMode, make_controller, make_planned
 from core.plan.navigator import behaviour_lock, local_controller
@@ -68,9 +69,11 @@ from core.types import Command, Pose2D
 from server.backends import Backend, CycleLoop
 from server.backends.p3at import P3ATBackend
 from server.backends.sim import SimBackend
+from server.behaviour_sets import BehaviourSets, NetworkSet, load_flag_sets, package_networks
 from server.errors import InvalidInputError, NotAllowedError
 from server.grid_codec import GridFrame, quantise
 from server.lease import Lease
+from server.process import tune_process
 from server.recording import RecordHub, auto_file_name, file_name_for, recording_name_problem
 from server.settings import Settings
 from server.telemetry import build_state
@@ -158,6 +161,7 @@ class RobotSession:
         world_map: Map,
         robot: RobotSpec,
         hardware: P3ATRobot | None = None,
+        learned: Sequence[tuple[str, NetworkSet]] | None = None,
     ) -> None:
         self.settings = settings
         self.robot = robot
@@ -220,6 +224,14 @@ class RobotSession:
         self._explain_cache: tuple[int, Navigator, Mapping[str, object]] | None = None
         # With a data folder, the parameters saved by the last run apply from the start.
         self.tuning.restore(self)
+        #: The networks each behaviour may drive on and the one it does: hand-tuned (as
+        #: restored), or a file (--behaviour-params, ``learned`` when already read, or one
+        #: loaded later); :mod:`server.behaviour_sets`.
+        self.behaviour_sets = BehaviourSets(self._hand_tuned_networks(), self.tuning.folder)
+        for name, loaded in load_flag_sets(settings) if learned is None else learned:
+            self.behaviour_sets.add(name, loaded)
+            self.behaviour_sets.activate(name, loaded.name, live=None)
+        self._install_behaviour_sets()
 
     # -- construction helpers -------------------------------------------------------------
     def _make_backend(self, hardware: P3ATRobot | None) -> Backend:
@@ -431,6 +443,7 @@ class RobotSession:
             )
         before = self.controller
         self.navigator = make_controller(name, self.robot, self.planner)
+        self._install_behaviour_sets()  # built on the hand-tuned files: the chosen ones
         self.navigator.reset(self.map)
         self.controller = name
         self._rewire()
@@ -469,6 +482,64 @@ class RobotSession:
             lock(locked)
         self._rewire()
         self.touch()
+
+    # -- behaviour networks (server.behaviour_sets) -----------------------------------------
+    def _hand_tuned_networks(self) -> dict[str, tuple[TSNetwork, Path]]:
+        """The navigator's own networks with their files (a controller without behaviour
+        networks: the package's)."""
+        if not has_behaviour_networks(self.navigator):
+            return package_networks()
+        nav: Any = self.local_navigator  # BBFH or CRBC: has_behaviour_networks said so
+        behaviours = nav.behaviours
+        return {
+            name: (behaviours.network(name), Path(behaviours.sources[name]))
+            for name in NETWORK_NAMES
+        }
+
+    def _install_behaviour_sets(self) -> None:
+        """Put the active learned sets into the navigator (one just built on the hand-tuned
+        files); nothing for a controller without behaviour networks."""
+        chosen = self.behaviour_sets.in_use()
+        if chosen and has_behaviour_networks(self.navigator):
+            install_behaviour_networks(
+                self.navigator, {name: (s.network, s.path) for name, s in chosen.items()}
+            )
+
+    def live_network(self, name: str) -> TSNetwork | None:
+        """The network ``name`` the navigator steps with (None: the controller has none)."""
+        if not has_behaviour_networks(self.navigator):
+            return None
+        nav: Any = self.local_navigator
+        network: TSNetwork = nav.behaviours.network(name)
+        return network
+
+    @_locked
+    def use_behaviour_set(self, name: str, set_name: str, *, who: str | None = None) -> bool:
+        """Drive ``name`` on its set ``set_name`` from the next cycle (a controller without
+        behaviour networks takes it when one runs); False when it already did."""
+        sets = self.behaviour_sets
+        sets.get(name, set_name)  # 404 / 422 before anything changes
+        if sets.active(name) == set_name:
+            return False
+        live = self.live_network(name)
+        before, chosen = sets.activate(name, set_name, live)
+        if live is not None:
+            install_behaviour_networks(self.navigator, {name: (chosen.network, chosen.path)})
+        self.params_version += 1  # the live membership functions changed
+        self.mark("behaviours", f"{name}: {before} -> {set_name}", who)
+        _log.info("%s drives on %s (was %s), by %s", name, set_name, before, who or "anonymous")
+        self.touch()
+        return True
+
+    @_locked
+    def add_behaviour_set(
+        self, name: str, loaded: NetworkSet, *, who: str | None = None
+    ) -> NetworkSet:
+        """Offer ``loaded`` as a set of ``name`` (not in use until chosen)."""
+        added = self.behaviour_sets.add(name, loaded)
+        self.mark("behaviours", f"{name}: loaded {added.name}", who)
+        self.touch()
+        return added
 
     @_locked
     def reset_localiser(self) -> None:
@@ -632,6 +703,7 @@ class RobotSession:
             "controller": self.controller,
             "planner": self.planner,
             "sensors": s.sensors,
+            "behaviour_params": {n: c.name for n, c in self.behaviour_sets.in_use().items()},
             "noise": self.noise_spec,
             "seed": s.seed,
             "localiser": self.backend.has_localiser,
@@ -907,8 +979,7 @@ class RobotSession:
             return
         self._event_loop = asyncio.get_running_loop()
         self._event_loop_thread = threading.get_ident()
-        # A process-wide setting: this process serves one robot, whose loop comes first.
-        sys.setswitchinterval(self.settings.lock_switch_interval_s)
+        tune_process(self.settings)  # this process serves one robot, whose loop comes first
         self._closing.clear()
         self.recording.start()
         self._thread = threading.Thread(target=self._control_thread, name="control-loop")

@@ -16,6 +16,9 @@ localiser) with ``hard_iron_ut`` (the magnetometer's hard-iron offset, body FRD,
 ``viser`` (off unless asked; ``nfnav serve`` asks) runs the 3D view on loopback at
 ``viser_port`` (8080, or the next free port; 0 for any free port).
 
+``ws_compression`` (off unless asked: ``--ws-compression``) turns on the websocket's
+permessage-deflate; :func:`server.app.uvicorn_config` applies it.
+
 Recording (:mod:`server.recording`): ``record_dir`` is where recordings go (``--record-dir
 DIR``; unset: ``<data_dir>/recordings``, else a temporary folder made at the first
 recording); ``record_runs`` records every run there (``--record DIR`` sets both);
@@ -23,6 +26,10 @@ recording); ``record_runs`` records every run there (``--record DIR`` sets both)
 ``record_health_period_s`` is how often the file being written is checked.
 ``foxglove_port`` (unset: off; 0: any free port) runs the live Foxglove WebSocket server
 on loopback (:mod:`server.foxglove_live`).
+
+``behaviour_params`` (``--behaviour-params NAME=FILE``, repeatable; ``NFNAV_BEHAVIOUR_PARAMS``
+comma-separated) are network files BBFH uses in place of the hand-tuned ones from the start
+(:mod:`server.behaviour_sets`); a file that does not fit stops the start-up with its name.
 
 ``allowed_hosts``: the names a request's ``Host`` header may carry (any port), against DNS
 rebinding (docs/security.md). Unset, a loopback ``host`` allows the loopback names only
@@ -115,7 +122,15 @@ class Settings:
     # (sys.setswitchinterval; Python's default is 5 ms). The control thread waking for its
     # cycle waits at most this long behind the web threads: it bounds the loop's jitter.
     lock_switch_interval_s: float = 0.0005
+    # Large allocations (numpy grids, costmaps) above this size go straight to the OS and
+    # back (glibc's mallopt M_MMAP_THRESHOLD, fixed instead of its sliding default), so a
+    # long session's memory does not creep with heap fragmentation. None: the default.
+    malloc_mmap_threshold_bytes: int | None = 128 * 1024
     ws_rate_hz: float = 20.0
+    # permessage-deflate on the websocket (--ws-compression, NFNAV_WS_COMPRESSION=on): a
+    # state delta shrinks about 2.5-fold, but each message is compressed once per viewer
+    # (42 % of the event loop's time with 50 viewers); worth it on a slow remote link.
+    ws_compression: bool = False
     teleop_deadman_s: float = 0.5
     controller: str = "bbfh"
     planner: str = "map"
@@ -155,6 +170,11 @@ class Settings:
     record_health_period_s: float = 1.0
     # The live Foxglove WebSocket server's port on 127.0.0.1 (None: off; 0: any free port).
     foxglove_port: int | None = None
+    # Behaviour networks from files (serve --behaviour-params NAME=FILE, repeatable;
+    # NFNAV_BEHAVIOUR_PARAMS=NAME=FILE,...), in use from the start (server.behaviour_sets);
+    # the label is what start-up errors call them by (the flag or the variable).
+    behaviour_params: tuple[tuple[str, Path], ...] = ()
+    behaviour_params_label: str = "--behaviour-params"
 
     @property
     def speed_label(self) -> str:
@@ -255,9 +275,12 @@ def load_settings(
         raise SettingsError("ws_rate_hz: give a rate in hertz, e.g. 20") from None
     if not 0.5 <= ws_rate <= 200.0:
         raise SettingsError(f"ws_rate_hz {ws_rate}: choose between 0.5 and 200 Hz")
+    behaviour_params, behaviour_label = _behaviour_params(flags, env)
     return Settings(
         **_limit_settings(flags, env),
         **_record_settings(flags, env),
+        behaviour_params=behaviour_params,
+        behaviour_params_label=behaviour_label,
         allowed_hosts=_allowed_hosts(_pick(flags, env, "allowed_hosts"), host),
         host=host,
         port=port,
@@ -278,11 +301,34 @@ def load_settings(
         noise=str(_pick(flags, env, "noise") or "none"),
         localiser=_on_off(_pick(flags, env, "localiser")),
         viser=_on_off(_pick(flags, env, "viser"), "viser"),
+        ws_compression=_on_off(_pick(flags, env, "ws_compression"), "ws_compression"),
         viser_port=viser_port,
         maps_dir=Path(str(maps_dir_raw)) if maps_dir_raw else None,
         web_dir=Path(str(web_dir_raw)) if web_dir_raw else None,
         data_dir=Path(data_dir) if (data_dir := _text(_pick(flags, env, "data_dir"))) else None,
     )
+
+
+def _behaviour_params(
+    flags: Mapping[str, object], env: Mapping[str, str]
+) -> tuple[tuple[tuple[str, Path], ...], str]:
+    """``behaviour_params``: ``NAME=FILE`` items (a list from the repeatable flag, or
+    NFNAV_BEHAVIOUR_PARAMS, comma-separated), checked for the name and that the file
+    exists; what the files hold is checked when the session is built."""
+    from core.nav.behaviour_params import parse_behaviour_params
+
+    given = flags.get("behaviour_params")
+    if given:
+        items = [str(v) for v in given] if isinstance(given, list | tuple) else [str(given)]
+        label = "--behaviour-params"
+    else:
+        items = [v for v in env.get("NFNAV_BEHAVIOUR_PARAMS", "").split(",") if v.strip()]
+        label = "NFNAV_BEHAVIOUR_PARAMS"
+    try:
+        parsed = parse_behaviour_params(items)
+    except ValueError as exc:
+        raise SettingsError(f"{label} {exc}") from None
+    return tuple(parsed.items()), label
 
 
 def _planner_setting(value: object) -> str:

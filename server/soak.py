@@ -62,6 +62,7 @@ class SoakParams:
     teleop_burst_s: float = 2.0
     edit_every_s: float = 10.0
     seed: int = 0
+    ws_compression: bool = False  # the websocket's permessage-deflate (Settings)
 
     def check(self) -> None:
         if self.viewers < 1:
@@ -111,23 +112,20 @@ def run_soak(p: SoakParams) -> dict[str, object]:
     """Run the soak of the module docstring; returns the measured numbers (JSON-ready)."""
     import uvicorn
 
-    from server.app import create_app
+    from server.app import create_app, uvicorn_config
     from server.settings import load_settings
 
     p.check()
     token = secrets.token_urlsafe(12)
     settings = load_settings(
         {"host": "127.0.0.1", "port": 0, "map": p.map_spec, "token": token,
-         "ws_rate_hz": p.rate_hz, "speed": "1"},
+         "ws_rate_hz": p.rate_hz, "speed": "1", "ws_compression": p.ws_compression},
         {},
     )  # fmt: skip
     app = create_app(settings)
     errors_log = _ErrorLog()
     logging.getLogger().addHandler(errors_log)
-    config = uvicorn.Config(
-        app, host="127.0.0.1", port=0, log_level="warning", ws="websockets-sansio"
-    )
-    server = uvicorn.Server(config)
+    server = uvicorn.Server(uvicorn_config(app, settings, host="127.0.0.1", port=0))
     thread = threading.Thread(target=server.run, name="soak-server", daemon=True)
     thread.start()
     deadline = time.monotonic() + 60.0

@@ -37,7 +37,10 @@ Layout (every key always present; unknown values are ``null``):
   ``bytes`` and ``messages`` written so far (updated about once a second),
   ``dropped_frames`` (frames the writer never got), ``since_unix_s`` and ``elapsed_s``
   (wall clock), ``error`` (why the last recording stopped early or could not start; empty
-  otherwise) and ``last_file`` (the last finished recording, for the download link).
+  otherwise) and ``last_file`` (the last finished recording, for the download link);
+- ``replay``: null in a live session; in a console started by ``nfnav replay`` the
+  playback (:mod:`server.replay`: files, time shown, span, playing, speed, the events as
+  markers, a second recording's trajectory and pose).
 
 Non-finite numbers become ``null`` (JSON has no infinity).
 
@@ -244,6 +247,7 @@ def build_state(session: StateSource) -> dict[str, object]:
         "map_version": session.map_version,
         "lease": session.lease.as_json(),
         "record": session.recording.status(),
+        "replay": None,  # a live session; server.replay fills it when a recording plays
     }
     clean = finite_json(state)
     assert isinstance(clean, dict)

@@ -19,8 +19,9 @@ of the latest version survive a restart. :meth:`Tuning.record` writes them after
 version bump, atomically (:func:`core.atomic.write_atomic`), to ``<data_dir>/params.json``;
 :meth:`Tuning.restore` applies them to a new session: the version number, the simulator's
 sonar noise, the localiser's filter noises, and per controller (``bbfh``, ``vfh``, ...) the
-navigator's scalar settings and, for BBFH, the membership terms. A controller's saved
-settings apply only when the session runs that controller; the other controllers' sections
+navigator's scalar settings and, for BBFH, the membership terms. A learned network in use
+(:mod:`server.behaviour_sets`) is saved as the hand-tuned one it stands in for. A controller's
+saved settings apply only when the session runs that controller; the other controllers' sections
 are kept in the file. A file that cannot be read stops the start-up with a
 :class:`ParamsFileError` saying how to fix it (it is never silently overwritten). Without a
 data folder everything stays in memory, as before.
@@ -282,9 +283,13 @@ class Tuning:
         last saved for the controllers' sections."""
         nav = session.local_navigator
         try:
-            membership: TermsMap | None = terms_of(live_networks(nav, session.controller))
+            live = live_networks(nav, session.controller)
         except NotAllowedError:
-            membership = None
+            membership: TermsMap | None = None
+        else:
+            # The hand-tuned networks' terms, never a learned network's in use: a restart
+            # without its file must not mix its terms into the hand-tuned network.
+            membership = terms_of(session.behaviour_sets.as_hand_tuned(live))
         controllers = dict(self._controllers)
         controllers[session.controller] = ControllerParams(nav_scalars(nav), membership)
         self._controllers = controllers

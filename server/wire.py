@@ -24,6 +24,9 @@ __all__ = [
     "PongMsg",
     "PoseOut",
     "RecordStatus",
+    "ReplayMarkerOut",
+    "ReplayOtherOut",
+    "ReplayState",
     "SnapshotMsg",
     "SonarOut",
     "StateOut",
@@ -141,6 +144,50 @@ class RecordStatus(_Wire):
     last_file: str | None
 
 
+class ReplayMarkerOut(_Wire):
+    """An event of the recording on the replay's timeline (escape, replan, collision,
+    stop, mode, demo, teleop ...): when (s, the recording's clock), its kind and words."""
+
+    time_s: float
+    kind: str
+    text: str
+
+
+class ReplayOtherOut(_Wire):
+    """A second recording replayed beside the first, at the same time since its start:
+    its true pose now, its trajectory up to now (thinned to points some cm apart), its
+    speed (from its poses) and the command it sent."""
+
+    file: str
+    controller: str
+    time_s: float
+    pose: PoseOut | None
+    speed_mps: float
+    command: CommandOut
+    trajectory_xy_m: list[list[float]]
+
+
+class ReplayState(_Wire):
+    """The replay (``nfnav replay``; null in a live console): the files, the time shown
+    and the recording's span (s, its own clock), the cycle shown of how many, the control
+    period, whether it plays and how fast (× real time), the events as timeline markers,
+    where the map came from (map.json, /map lines, trajectory bounds) and the second
+    recording, if any."""
+
+    files: list[str]
+    time_s: float
+    start_s: float
+    end_s: float
+    cycle: int
+    cycles: int
+    period_s: float
+    playing: bool
+    speed: float
+    map_from: str
+    events: list[ReplayMarkerOut]
+    others: list[ReplayOtherOut]
+
+
 class StateOut(_Wire):
     type: Literal["state"] = "state"
     seq: int
@@ -176,6 +223,7 @@ class StateOut(_Wire):
     map_version: int
     lease: LeaseState
     record: RecordStatus
+    replay: ReplayState | None
 
 
 class WorldMsg(_Wire):

@@ -14,6 +14,10 @@ Server -> client messages (JSON text unless said otherwise):
 - binary grid frames (:mod:`server.grid_codec`): full on connect and after a recentre,
   deltas of changed cells otherwise; a grid frame precedes the delta of the same state.
 
+What is streamed is a :class:`server.stream.StreamSource`: the robot session, or in a
+console started by ``nfnav replay`` the recording played back (:mod:`server.replay`),
+with the same messages.
+
 Newest-state streaming: each client's sender waits for a state newer than the one it last
 sent, and at most ``rate_hz`` times a second builds its message from the session's current
 state; nothing queues, so a slow client skips states instead of falling behind. Client ->
@@ -52,8 +56,8 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from core.maps import map_to_dict
 from server.api.security import may_watch, presented_token
 from server.grid_codec import GridFrame, encode_delta, encode_full
-from server.session import RobotSession
 from server.settings import Settings
+from server.stream import StreamSource
 
 __all__ = ["ACK_WINDOW", "PROTOCOL", "acknowledged_seq", "router"]
 
@@ -70,7 +74,7 @@ router = APIRouter()
 _log = logging.getLogger(__name__)
 
 
-def _world(session: RobotSession) -> dict[str, object]:
+def _world(session: StreamSource) -> dict[str, object]:
     return {"type": "world", "map_version": session.map_version, "map": map_to_dict(session.map)}
 
 
@@ -118,21 +122,21 @@ class _Fanout:
             return self._grids[key]
         return self._keep(self._grids, key, encode_delta(last, grid))
 
-    def world_text(self, session: RobotSession) -> str:
+    def world_text(self, session: StreamSource) -> str:
         if self._world is None or self._world[0] != session.map_version:
             self._world = (session.map_version, json.dumps(_world(session), allow_nan=False))
         return self._world[1]
 
 
 _V = TypeVar("_V")
-_fanouts: weakref.WeakKeyDictionary[RobotSession, _Fanout] = weakref.WeakKeyDictionary()
+_fanouts: weakref.WeakKeyDictionary[StreamSource, _Fanout] = weakref.WeakKeyDictionary()
 
 
 def _seq(state: dict[str, object]) -> int:
     return int(str(state["seq"]))
 
 
-def _snapshot(session: RobotSession) -> tuple[dict[str, object], GridFrame | None]:
+def _snapshot(session: StreamSource) -> tuple[dict[str, object], GridFrame | None]:
     """The state and the grid of the same cycle (the control thread runs beside us)."""
     with session.lock:
         return session.state(), session.grid_frame()
@@ -182,7 +186,7 @@ def acknowledged_seq(message: str | bytes) -> int | None:
     return seq
 
 
-async def _sender(ws: WebSocket, session: RobotSession, rate_hz: float, flow: _Flow) -> None:
+async def _sender(ws: WebSocket, session: StreamSource, rate_hz: float, flow: _Flow) -> None:
     period = 1.0 / rate_hz
     fanout = _fanouts.setdefault(session, _Fanout())
     state, grid = _snapshot(session)
@@ -291,7 +295,8 @@ async def _receiver(ws: WebSocket, flow: _Flow) -> None:
 
 @router.websocket("/ws")
 async def websocket_endpoint(ws: WebSocket) -> None:
-    session: RobotSession = ws.app.state.session
+    # A replay console (nfnav replay) streams the recording instead of its idle session.
+    session: StreamSource = getattr(ws.app.state, "replay", None) or ws.app.state.session
     settings: Settings = ws.app.state.settings
     if PROTOCOL not in ws.scope.get("subprotocols", []):
         await ws.close(code=1002, reason=f"offer the subprotocol {PROTOCOL}")

@@ -51,6 +51,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     p.add_argument("--map", default="cluttered")
     p.add_argument("--rate-hz", dest="rate_hz", type=float, default=20.0)
+    p.add_argument(
+        "--ws-compression",
+        dest="ws_compression",
+        action="store_true",
+        help="with the websocket's permessage-deflate on (as serve --ws-compression)",
+    )
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
     p.set_defaults(func=_bench)
 
@@ -102,6 +108,7 @@ def _soak(args: argparse.Namespace) -> int:
         seconds=600.0 if args.seconds is None else args.seconds,
         map_spec=args.map,
         rate_hz=args.rate_hz,
+        ws_compression=args.ws_compression,
     )
     try:
         params.check()
@@ -130,7 +137,7 @@ def _bench(args: argparse.Namespace) -> int:
     import numpy as np
     import uvicorn
 
-    from server.app import create_app
+    from server.app import create_app, uvicorn_config
     from server.settings import SettingsError, load_settings
 
     if args.soak:
@@ -149,6 +156,7 @@ def _bench(args: argparse.Namespace) -> int:
                 "map": args.map,
                 "token": token,
                 "ws_rate_hz": args.rate_hz,
+                "ws_compression": args.ws_compression,
             },
             {},
         )
@@ -156,10 +164,7 @@ def _bench(args: argparse.Namespace) -> int:
     except (SettingsError, ValueError) as exc:
         print(f"nfnav: error: {exc}", file=sys.stderr)
         return 2
-    config = uvicorn.Config(
-        app, host="127.0.0.1", port=0, log_level="warning", ws="websockets-sansio"
-    )
-    server = uvicorn.Server(config)
+    server = uvicorn.Server(uvicorn_config(app, settings, host="127.0.0.1", port=0))
     thread = threading.Thread(target=server.run, name="bench-server", daemon=True)
     thread.start()
     while not server.started:

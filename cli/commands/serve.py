@@ -5,7 +5,7 @@
                 [--viser-port P | --no-3d] [--data-dir DIR] [--max-upload-mb 20]
                 [--lease-burst 10] [--lease-rate-per-s 1] [--cors-origins URL,...]
                 [--allowed-hosts NAME,...] [--record DIR | --record-dir DIR]
-                [--foxglove-port P]
+                [--foxglove-port P] [--behaviour-params NAME=FILE ...] [--ws-compression]
     nfnav serve --backend p3at --port URL [--hub URL] [--hard-iron X,Y,Z]
                 [--http-port 8000] [--map FILE|NAME] ...
 
@@ -29,6 +29,13 @@ console's Record button (``POST /api/record/start``) writes. ``--foxglove-port P
 the recording's channels live to Foxglove (foxglove-sdk's WebSocket server) on 127.0.0.1
 only: that server cannot check the console's token, so it is never bound to another
 address (reach it from elsewhere through an SSH tunnel; docs/security.md).
+
+``--behaviour-params NAME=FILE`` (repeatable, as for ``nfnav run``) makes BBFH use the network
+in ``FILE`` (one ``nfnav train`` wrote) for ``NAME`` from the start, under the planner and
+after a controller switch or a reset too; the console's Behaviours panel (``/api/behaviours``)
+switches each behaviour between its hand-tuned network and the loaded files, live. A file
+that is not a network, or takes other inputs or gives other outputs than ``NAME``'s, stops
+the start-up with exit status 2 and a message naming the flag, the file and the problem.
 """
 
 from __future__ import annotations
@@ -38,19 +45,32 @@ import os
 import socket
 import sys
 
+from core.nav.registry import NETWORK_NAMES
+
 __all__ = ["listening_socket", "register"]
 
 
-def listening_socket(host: str) -> socket.socket:
-    """A TCP socket for the console, not yet bound.
+_BACKLOG = 128  # connections the system queues before the server accepts them
 
-    The protocol is named (``IPPROTO_TCP``, not 0): asyncio sets ``TCP_NODELAY`` on the
-    connections it accepts only when it sees that, and without it every request after the
-    first on a keep-alive connection waited ~40 ms for Nagle's algorithm.
+
+def listening_socket(host: str, port: int) -> socket.socket:
+    """The console's TCP socket, bound and listening (``OSError`` if it cannot be).
+
+    Listening at once: the URL is printed before the server starts, and a client that
+    connects in between waits in the backlog instead of being refused. The protocol is
+    named (``IPPROTO_TCP``, not 0): asyncio sets ``TCP_NODELAY`` on the connections it
+    accepts only when it sees that, and without it every request after the first on a
+    keep-alive connection waited ~40 ms for Nagle's algorithm.
     """
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((host, port))
+        sock.listen(_BACKLOG)
+    except OSError:
+        sock.close()
+        raise
     return sock
 
 
@@ -87,6 +107,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--viser-port", dest="viser_port", type=int, help="3D view port (default 8080 or free)"
     )
     p.add_argument("--no-3d", dest="no_3d", action="store_true", help="no 3D view")
+    p.add_argument(
+        "--ws-compression",
+        dest="ws_compression",
+        action="store_const",
+        const="on",
+        help="compress the websocket (permessage-deflate): for viewers on a slow link",
+    )
     p.add_argument(
         "--data-dir",
         dest="data_dir",
@@ -144,6 +171,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "(0: any free port). Loopback only: it has no token check; from another machine use "
         "an SSH tunnel",
     )
+    p.add_argument(
+        "--behaviour-params",
+        dest="behaviour_params",
+        action="append",
+        metavar="NAME=FILE",
+        help=f"use this network file for a network ({', '.join(NETWORK_NAMES)}) from the "
+        "start, e.g. one nfnav train wrote; repeatable; the console switches it live",
+    )
     p.set_defaults(func=_serve)
 
 
@@ -151,7 +186,7 @@ def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from core.drivers.errors import DriverError
-    from server.app import create_app, default_web_dir
+    from server.app import create_app, default_web_dir, uvicorn_config
     from server.settings import SettingsError, load_settings
 
     flags: dict[str, object] = {
@@ -171,6 +206,7 @@ def _serve(args: argparse.Namespace) -> int:
             "noise",
             "localiser",
             "viser_port",
+            "ws_compression",
             "data_dir",
             "max_upload_mb",
             "lease_burst",
@@ -180,6 +216,7 @@ def _serve(args: argparse.Namespace) -> int:
             "record",
             "record_dir",
             "foxglove_port",
+            "behaviour_params",
         )
     }
     flags["viser"] = "off" if args.no_3d else None
@@ -205,11 +242,9 @@ def _serve(args: argparse.Namespace) -> int:
         )
         return 1
     # Bind first, so that --port 0 prints the port the system picked.
-    sock = listening_socket(settings.host)
     try:
-        sock.bind((settings.host, settings.port))
+        sock = listening_socket(settings.host, settings.port)
     except OSError as exc:
-        sock.close()
         app.state.session.backend.close()  # release the robot's port (and stop it)
         app.state.session.recording.close()  # and the Foxglove server's
         print(
@@ -244,6 +279,10 @@ def _serve(args: argparse.Namespace) -> int:
             "Foxglove WebSocket; layout docs/foxglove-layout.json)",
             flush=True,
         )
+    learned = session.behaviour_sets.in_use()
+    if learned:
+        used = ", ".join(f"{name}={s.name}" for name, s in learned.items())
+        print(f"behaviour networks from files: {used} (switch them in the console)", flush=True)
     if settings.record_dir is not None:
         every = "every run is recorded" if settings.record_runs else "recordings"
         print(f"recording: {every} to {settings.record_dir}", flush=True)
@@ -256,6 +295,5 @@ def _serve(args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
-    config = uvicorn.Config(app, log_level="warning", ws="websockets-sansio")
-    uvicorn.Server(config).run(sockets=[sock])
+    uvicorn.Server(uvicorn_config(app, settings)).run(sockets=[sock])
     return 0

@@ -14,8 +14,9 @@ hand-tuned network (or ``--start``): ``lse`` least squares on the consequents, `
 steepest descent on everything, ``hybrid`` (default) ANFIS's alternation of both
 (:mod:`core.learn.fit`). It prints the RMSE of each output in its unit on the training and
 held-out pairs, before and after, and writes the learned network (``nfnav-ts``, the format
-of ``core/nav/params/*.json``) to ``--out``: give it to ``nfnav run --behaviour-params
-NAME=FILE``.
+of ``core/nav/params/*.json``, with those errors under ``"fit"``: :mod:`core.learn.fit_report`)
+to ``--out``: give it to ``nfnav run --behaviour-params NAME=FILE``, ``nfnav serve
+--behaviour-params NAME=FILE`` or a running console (``POST /api/behaviours/NAME/sets``).
 
 Exit status: 0 when the network was written, 2 on bad input (no such file, not a
 recording, no demonstration cycle for the behaviour, an unknown behaviour or method), with
@@ -110,7 +111,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         result = train_from_demos(args.demos, config, start=start, start_source=source)
     except DemoError as exc:
         raise UsageError(str(exc)) from None
-    save_network(result.network, out)
+    save_network(result.network, out, fit=result.fit_report().to_dict())
     doc = result.to_json()
     doc["out"] = str(out)
     if args.json:

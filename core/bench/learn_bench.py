@@ -439,7 +439,7 @@ def learn_bench(config: LearnBenchConfig, out_dir: Path) -> dict[str, object]:
         ),
     )
     learned_path = out_dir / f"{config.behaviour}_learned.json"
-    save_network(trained.network, learned_path)
+    save_network(trained.network, learned_path, fit=trained.fit_report().to_dict())
     t_train = time.perf_counter() - t0 - t_demo
     worlds = [_load_world(w) for w in config.worlds]
     rows = _run_all(_jobs(config, str(learned_path), worlds), config.workers)

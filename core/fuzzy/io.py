@@ -12,7 +12,9 @@ Layout::
                 "then": {"steering_deg": {"bias": 0.0, "heading_error_deg": -1.0}}}]}
 
 ``version`` is the network's own revision (bump it when the numbers change); ``comment`` is
-optional. Membership ``params`` follow :data:`core.fuzzy.membership.PARAMETER_NAMES`. A rule's
+optional, and so is ``fit``: an object saying how a learned network was fitted (``nfnav
+train`` writes it; :mod:`core.learn.fit_report` reads it), which inference ignores.
+Membership ``params`` follow :data:`core.fuzzy.membership.PARAMETER_NAMES`. A rule's
 ``if`` names the term used for each input it tests (inputs left out, or ``null``, are not
 used). ``then`` gives every output either a constant or a linear function ``{"bias": b,
 <input>: c, ...}`` (omitted coefficients are 0); a rule with any linear output is stored as a
@@ -40,7 +42,7 @@ from core.fuzzy.network import InputVariable, Rule, TSNetwork
 __all__ = ["FORMAT", "load_network", "network_from_dict", "network_to_dict", "save_network"]
 
 FORMAT = "nfnav-ts"
-_TOP_KEYS = ("format", "version", "name", "comment", "inputs", "outputs", "rules")
+_TOP_KEYS = ("format", "version", "name", "comment", "inputs", "outputs", "rules", "fit")
 _BIAS = "bias"
 
 
@@ -63,9 +65,15 @@ def load_network(source: str | os.PathLike[str] | Mapping[str, object]) -> TSNet
         raise FuzzyConfigError(f"{path}: {exc}") from exc
 
 
-def save_network(net: TSNetwork, path: str | os.PathLike[str]) -> None:
-    """Write ``net`` as JSON; the file is replaced atomically (a reader never sees half)."""
-    text = json.dumps(network_to_dict(net), indent=2, allow_nan=False) + "\n"
+def save_network(
+    net: TSNetwork, path: str | os.PathLike[str], fit: Mapping[str, object] | None = None
+) -> None:
+    """Write ``net`` as JSON, with ``fit`` (how it was fitted) when given; the file is
+    replaced atomically (a reader never sees half)."""
+    data = network_to_dict(net)
+    if fit is not None:
+        data["fit"] = dict(fit)
+    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
     write_atomic(path, text)
 
 
@@ -116,6 +124,8 @@ def network_from_dict(data: Mapping[str, object]) -> TSNetwork:
     if data["format"] != FORMAT:
         raise FuzzyConfigError(f"format: expected {FORMAT!r}, got {data['format']!r}")
     name = _string(data["name"], "name")
+    if "fit" in data:
+        _mapping(data["fit"], "fit")  # its fields are core.learn.fit_report's to check
     comment = _string(data.get("comment", ""), "comment")
     version = data.get("version", 1)
     if isinstance(version, bool) or not isinstance(version, int):

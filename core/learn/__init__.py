@@ -12,6 +12,8 @@ or a scripted expert, drove while BBFH computed alongside:
 * :mod:`core.learn.fit`: :func:`fit_network` fits from the hand-tuned network by least
   squares, steepest descent or ANFIS's hybrid rule (:mod:`core.fuzzy.training`);
   :func:`train_from_demos` is the whole of ``nfnav train``;
+* :mod:`core.learn.fit_report`: :class:`FitReport`, the fit and its error a learned file
+  carries under ``"fit"``, and :func:`read_network_document`;
 * :mod:`core.learn.expert`: :class:`ScriptedExpert` drives a behaviour from the simulator's
   true map, and :func:`record_expert_demo` records it as a demonstration;
 * :mod:`core.bench.learn_bench` measures learned networks against the hand-tuned ones.
@@ -43,6 +45,7 @@ from core.learn.fit import (
     output_rmse,
     train_from_demos,
 )
+from core.learn.fit_report import FitReport, read_network_document
 from core.learn.targets import ActuatorModel, CommandInverse, TargetParams
 
 __all__ = [
@@ -54,6 +57,7 @@ __all__ = [
     "DemoSet",
     "ExpertParams",
     "FitParams",
+    "FitReport",
     "FitResult",
     "Method",
     "ScriptedExpert",
@@ -65,6 +69,7 @@ __all__ = [
     "load_demos",
     "locked_bbfh",
     "output_rmse",
+    "read_network_document",
     "record_expert_demo",
     "time_block_split",
     "train_from_demos",

@@ -38,6 +38,7 @@ from core.fuzzy import TSNetwork, output_gradients, train_gradient_descent
 from core.fuzzy.training import fit_consequents_least_squares, train_hybrid
 from core.learn.demos import DemoSet, load_demos, time_block_split
 from core.learn.errors import DemoError
+from core.learn.fit_report import FitReport
 from core.types import FloatArray
 
 __all__ = [
@@ -200,6 +201,31 @@ class TrainResult:
             "holdout": self.config.holdout,
             "seed": self.config.seed,
         }
+
+    def fit_report(self) -> FitReport:
+        """What the learned network's file says about its fit (``"fit"``,
+        :mod:`core.learn.fit_report`): the method, the demonstrations and the RMSE per
+        output before and after, non-finite values (no pairs) as ``None``."""
+
+        def finite(values: list[float]) -> tuple[float | None, ...]:
+            return tuple(round(v, 6) if math.isfinite(v) else None for v in values)
+
+        return FitReport(
+            method=self.fit.method,
+            outputs=tuple(self.network.outputs),
+            rmse={
+                part: {when: finite(v) for when, v in values.items()}
+                for part, values in self.rmse.items()
+            },
+            pairs=len(self.demos),
+            train_pairs=self.n_train,
+            held_out_pairs=self.n_held_out,
+            demo_s=round(self.demos.duration_s, 1),
+            epochs=max(0, len(self.fit.history) - 1),
+            holdout=self.config.holdout,
+            seed=self.config.seed,
+            demos=tuple(Path(f).name for f in self.demos.files),
+        )
 
 
 def _describe(result: TrainResult) -> str:

@@ -7,6 +7,9 @@ allows a request that may act (the token, and the lease if another client holds 
 display name when the caller holds the lease, else its ``X-Nfnav-Client``); ``Caller`` names
 any request the same way without refusing it (stop and e-stop, which anyone may send);
 ``LeaseRate`` spends one request of the client address's lease budget (429 beyond it);
+``LiveOnly`` refuses (409) what acts on a robot in a console that replays a recording
+(``nfnav replay``: no robot runs there); ``StreamDep`` is what the console shows: the replay
+there, the session otherwise;
 the client's identity comes from the ``X-Nfnav-Client`` header (shown to viewers as the
 lease holder's name when none is given, so it follows the same rule as a name: one line, no
 control characters; 422 otherwise).
@@ -27,11 +30,12 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from server.api.security import RateLimiter, may_watch, presented_token, token_matches
-from server.errors import ControlDenied, RateLimited
+from server.errors import ControlDenied, NotAllowedError, RateLimited
 from server.maps_store import MapStore
 from server.schemas import DISPLAY_NAME_MAX_CHARS, DISPLAY_NAME_PATTERN, display_name_problem
 from server.session import RobotSession
 from server.settings import Settings
+from server.stream import StreamSource
 
 __all__ = [
     "Actor",
@@ -39,9 +43,11 @@ __all__ = [
     "ClientId",
     "Controller",
     "LeaseRate",
+    "LiveOnly",
     "SessionDep",
     "SettingsDep",
     "StoreDep",
+    "StreamDep",
     "Token",
     "Viewer",
     "token_matches",
@@ -63,7 +69,25 @@ async def get_settings(request: Request) -> Settings:
     return settings
 
 
+async def get_stream(request: Request) -> StreamSource:
+    source: StreamSource = getattr(request.app.state, "replay", None) or request.app.state.session
+    return source
+
+
+async def require_live(request: Request) -> None:
+    replay = getattr(request.app.state, "replay", None)
+    if replay is not None:
+        files = ", ".join(getattr(replay, "files", ()))
+        raise NotAllowedError(
+            f"this console replays a recording ({files}): there is no robot to run, drive, "
+            "edit, record or tune here; use the replay controls (/api/replay: play, pause, "
+            "speed, seek, step), or start `nfnav serve` for a live session"
+        )
+
+
 SessionDep = Annotated[RobotSession, Depends(get_session)]
+StreamDep = Annotated[StreamSource, Depends(get_stream)]
+LiveOnly = Depends(require_live)
 StoreDep = Annotated[MapStore, Depends(get_store)]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 

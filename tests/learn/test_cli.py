@@ -10,6 +10,7 @@ import pytest
 
 from cli.main import main
 from core.fuzzy import load_network
+from core.learn import FitReport
 from core.nav.params import load_bbfh_params
 from core.record import channels as ch
 from core.record import read_recording
@@ -72,6 +73,13 @@ def test_train_end_to_end(
     rmse = doc["rmse"]
     assert rmse["train"]["after"][0] < rmse["train"]["before"][0]
     assert doc["outputs"] == ["turn_deg"]
+    # The file says how it was fitted: what the console shows beside the network.
+    fit = FitReport.from_dict(json.loads(out.read_text())["fit"], ["turn_deg"])
+    assert fit.method == "lse" and fit.pairs == doc["pairs"] and fit.demos == (tiny_demo.name,)
+    assert fit.held_out_pairs == doc["held_out_pairs"] and fit.train_pairs == doc["train_pairs"]
+    for part in ("train", "held_out"):
+        for when in ("before", "after"):
+            assert list(fit.rmse[part][when]) == pytest.approx(rmse[part][when], abs=1e-4)
 
 
 @pytest.mark.parametrize(

@@ -34,8 +34,7 @@ def test_accepted_connections_send_without_nagle_delay() -> None:
                 seen.set_result(sock.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY))
                 transport.close()
 
-        sock = listening_socket("127.0.0.1")
-        sock.bind(("127.0.0.1", 0))
+        sock = listening_socket("127.0.0.1", 0)
         server = await asyncio.get_running_loop().create_server(Probe, sock=sock)
         port = sock.getsockname()[1]
         _, writer = await asyncio.open_connection("127.0.0.1", port)
@@ -46,3 +45,18 @@ def test_accepted_connections_send_without_nagle_delay() -> None:
             server.close()
 
     assert asyncio.run(accepted_nodelay()) != 0
+
+
+def test_the_console_socket_listens_before_the_server_starts() -> None:
+    """The URL is printed before the server runs: a client connecting in between is
+    queued, not refused (it is answered once the server accepts)."""
+    from cli.commands.serve import listening_socket
+
+    sock = listening_socket("127.0.0.1", 0)
+    try:
+        client = socket.create_connection(sock.getsockname(), timeout=30.0)
+        accepted, _ = sock.accept()
+        accepted.close()
+        client.close()
+    finally:
+        sock.close()

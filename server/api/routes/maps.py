@@ -8,7 +8,7 @@ from fastapi import APIRouter, Body, Query
 from fastapi.responses import Response
 
 from core.maps import Map, MapFormatError, dumps_map, map_from_dict, map_to_dict
-from server.api.deps import Actor, Controller, SessionDep, StoreDep, Viewer
+from server.api.deps import Actor, Controller, LiveOnly, SessionDep, StoreDep, Viewer
 from server.api.map_rules import checked_map
 from server.api.responses import errors
 from server.errors import InvalidInputError
@@ -119,7 +119,10 @@ async def export_map(name: str, store: StoreDep) -> Response:
 
 
 @router.post(
-    "/{name}/load", operation_id="load_map", responses={200: _THEN_START, **errors(404, 409, 422)}
+    "/{name}/load",
+    operation_id="load_map",
+    dependencies=[LiveOnly],
+    responses={200: _THEN_START, **errors(404, 409, 422)},
 )
 async def load_into_session(name: str, store: StoreDep, session: SessionDep, who: Actor) -> Ok:
     """Make ``name`` the live map (a fresh run at its first start)."""

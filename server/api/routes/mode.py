@@ -7,7 +7,7 @@ from fastapi import APIRouter
 
 from core.nav.registry import controller_names
 from core.plan.navigator import PLANNER_MODES, behaviour_lock
-from server.api.deps import Actor, SessionDep, Viewer
+from server.api.deps import Actor, LiveOnly, SessionDep, Viewer
 from server.api.responses import errors
 from server.schemas import (
     ControllerIn,
@@ -35,13 +35,13 @@ async def get_mode(session: SessionDep) -> ModeOut:
     return mode_out(session)
 
 
-@router.put("/mode", responses=errors(400, 409, 413, 422))
+@router.put("/mode", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
 async def put_mode(body: ModeIn, session: SessionDep, who: Actor) -> ModeOut:
     session.set_mode(body.mode, who=who)
     return mode_out(session)
 
 
-@router.post("/teleop", responses=errors(400, 409, 413, 422))
+@router.post("/teleop", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
 async def teleop(body: TeleopIn, session: SessionDep, who: Actor) -> TeleopOut:
     """One teleop command; send one at least every deadman period or the robot stops."""
     cmd = session.teleop(body.speed_mps, body.turn_rate_radps, who=who)
@@ -57,7 +57,7 @@ async def get_controller(session: SessionDep) -> ControllerOut:
     return ControllerOut(name=session.controller, available=controller_names())
 
 
-@router.put("/controller", responses=errors(400, 409, 413, 422))
+@router.put("/controller", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
 async def put_controller(body: ControllerIn, session: SessionDep, who: Actor) -> ControllerOut:
     session.set_controller(body.name, who=who)
     return ControllerOut(name=session.controller, available=controller_names())
@@ -68,7 +68,7 @@ async def get_planner(session: SessionDep) -> PlannerOut:
     return PlannerOut(planner=session.planner, available=list(PLANNER_MODES))
 
 
-@router.put("/planner", responses=errors(400, 409, 413, 422))
+@router.put("/planner", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
 async def put_planner(body: PlannerIn, session: SessionDep, who: Actor) -> PlannerOut:
     """Switch the planning layer live: none (BBFH alone), grid (plan on what the sonars
     saw) or map (the loaded map plus what they see)."""

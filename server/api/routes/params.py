@@ -7,7 +7,7 @@ from dataclasses import fields, is_dataclass, replace
 
 from fastapi import APIRouter
 
-from server.api.deps import Actor, SessionDep, Viewer
+from server.api.deps import Actor, LiveOnly, SessionDep, Viewer
 from server.api.responses import errors
 from server.errors import InvalidInputError, NotAllowedError
 from server.schemas import ParamsIn, ParamsOut
@@ -67,7 +67,7 @@ async def get_params(session: SessionDep) -> ParamsOut:
     return params_out(session)
 
 
-@router.put("", responses=errors(400, 409, 413, 422))
+@router.put("", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
 async def put_params(body: ParamsIn, session: SessionDep, who: Actor) -> ParamsOut:
     """Change parameters; ``version`` must be the one you read (stale writes are refused)."""
     if body.version != session.params_version:

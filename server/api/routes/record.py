@@ -17,7 +17,7 @@ from typing import Annotated
 from fastapi import APIRouter, Query
 from fastapi.responses import FileResponse
 
-from server.api.deps import Actor, SessionDep, Viewer
+from server.api.deps import Actor, LiveOnly, SessionDep, Viewer
 from server.api.responses import errors
 from server.errors import InvalidInputError, NotAllowedError, NotFoundError
 from server.recording import (
@@ -55,7 +55,7 @@ async def get_record(session: SessionDep) -> RecordOut:
     return record_out(session)
 
 
-@router.post("/record/start", responses=errors(409, 422))
+@router.post("/record/start", dependencies=[LiveOnly], responses=errors(409, 422))
 async def start_record(
     session: SessionDep,
     who: Actor,

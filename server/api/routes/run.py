@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from server.api.deps import Actor, Caller, SessionDep, Viewer
+from server.api.deps import Actor, Caller, LiveOnly, SessionDep, Viewer
 from server.api.responses import errors
 from server.errors import InvalidInputError
 from server.schemas import RunOut, SpeedIn
@@ -29,33 +29,35 @@ async def get_run(session: SessionDep) -> RunOut:
     return run_out(session)
 
 
-@router.post("/start", operation_id="start_run", responses=errors(409, 422))
+@router.post(
+    "/start", operation_id="start_run", dependencies=[LiveOnly], responses=errors(409, 422)
+)
 async def start(session: SessionDep, who: Actor) -> RunOut:
     """Run the loop; in mode stop this also switches to auto (the navigator drives)."""
     session.start_run(who=who)
     return run_out(session)
 
 
-@router.post("/pause", responses=errors(409, 422))
+@router.post("/pause", dependencies=[LiveOnly], responses=errors(409, 422))
 async def pause(session: SessionDep, who: Actor) -> RunOut:
     session.pause(who=who)
     return run_out(session)
 
 
-@router.post("/step", responses=errors(409, 422))
+@router.post("/step", dependencies=[LiveOnly], responses=errors(409, 422))
 async def step(session: SessionDep, who: Actor) -> RunOut:
     """One control cycle while paused or idle."""
     session.step_once(who=who)
     return run_out(session)
 
 
-@router.post("/reset", responses=errors(409, 422))
+@router.post("/reset", dependencies=[LiveOnly], responses=errors(409, 422))
 async def reset(session: SessionDep, who: Actor) -> RunOut:
     session.reset(who=who)
     return run_out(session)
 
 
-@router.put("/speed", responses=errors(400, 409, 413, 422))
+@router.put("/speed", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
 async def set_speed(body: SpeedIn, session: SessionDep, who: Actor) -> RunOut:
     try:
         session.set_speed(parse_speed(body.speed), who=who)

@@ -1,4 +1,8 @@
-"""Read-only views: state snapshot, certainty grid (binary), trajectory, session info."""
+"""Read-only views: state snapshot, certainty grid (binary), trajectory, session info.
+
+In a console that replays a recording (``nfnav replay``) the state, the grid and the
+trajectory are the replay's: the cycle shown, its recorded grid, and the whole recorded
+trajectory of the first file."""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ from fastapi.responses import Response
 
 import server
 from core.nav.registry import controller_names
-from server.api.deps import SessionDep, SettingsDep, Viewer
+from server.api.deps import SessionDep, SettingsDep, StreamDep, Viewer
 from server.api.responses import errors
 from server.errors import NotFoundError
 from server.schemas import SessionOut, TrajectoryOut
@@ -20,9 +24,9 @@ router = APIRouter(prefix="/api", tags=["state"], dependencies=[Viewer], respons
 
 
 @router.get("/state")
-async def get_state(session: SessionDep) -> StateOut:
+async def get_state(shown: StreamDep) -> StateOut:
     """The newest state; its layout is documented in :mod:`server.telemetry`."""
-    return StateOut.model_validate(session.state())
+    return StateOut.model_validate(shown.state())
 
 
 @router.get(
@@ -30,10 +34,12 @@ async def get_state(session: SessionDep) -> StateOut:
     response_class=Response,
     responses={200: {"content": {"application/octet-stream": {}}}, **errors(404)},
 )
-async def get_grid(session: SessionDep) -> Response:
+async def get_grid(session: SessionDep, shown: StreamDep) -> Response:
     """The navigator's certainty grid, row-major uint8 (row along world y)."""
-    frame = session.grid_frame()
+    frame = shown.grid_frame()
     if frame is None:
+        if shown is not session:
+            raise NotFoundError("the recording replayed has no certainty grid (/grid)")
         raise NotFoundError(f"controller {session.controller!r} keeps no certainty grid")
     cells = np.ascontiguousarray(frame.cells)
     return Response(
@@ -50,8 +56,9 @@ async def get_grid(session: SessionDep) -> Response:
 
 
 @router.get("/trajectory")
-async def get_trajectory(session: SessionDep) -> TrajectoryOut:
-    pts = list(session.trajectory)
+async def get_trajectory(request: Request, session: SessionDep) -> TrajectoryOut:
+    replayed = getattr(request.app.state, "replay", None)
+    pts = list(session.trajectory) if replayed is None else replayed.trajectory()
     return TrajectoryOut(
         time_s=[p[0] for p in pts],
         x_m=[p[1] for p in pts],

@@ -11,12 +11,15 @@ from dataclasses import replace
 from fastapi import APIRouter
 
 from core.maps import AccessPoint, Goal, Map, Obstacle, StartPose, map_to_dict
-from server.api.deps import Actor, SessionDep, Viewer
+from server.api.deps import Actor, LiveOnly, SessionDep, Viewer
 from server.api.map_rules import checked_map
 from server.api.responses import errors
 from server.errors import InvalidInputError, NotFoundError
 from server.schemas import AccessPointIn, GoalIn, MoveIn, ObstacleIn, ObstacleOut, StartIn
 from server.session import RobotSession
+
+# Every edit acts on the live map of a robot session: refused in a replay console.
+_EDIT = [LiveOnly]
 
 router = APIRouter(
     prefix="/api/world", tags=["world"], dependencies=[Viewer], responses=errors(401)
@@ -44,7 +47,9 @@ async def get_world(session: SessionDep) -> dict[str, object]:
     return {"type": "world", "map_version": session.map_version, "map": map_to_dict(session.map)}
 
 
-@router.post("/obstacles", status_code=201, responses=errors(400, 409, 413, 422))
+@router.post(
+    "/obstacles", status_code=201, dependencies=_EDIT, responses=errors(400, 409, 413, 422)
+)
 async def add_obstacle(body: ObstacleIn, session: SessionDep, who: Actor) -> ObstacleOut:
     taken = {o.id for o in session.map.obstacles}
     if body.id and body.id in taken:
@@ -56,7 +61,11 @@ async def add_obstacle(body: ObstacleIn, session: SessionDep, who: Actor) -> Obs
     return _out(session, o)
 
 
-@router.post("/obstacles/{obstacle_id}/move", responses=errors(400, 404, 409, 413, 422))
+@router.post(
+    "/obstacles/{obstacle_id}/move",
+    dependencies=_EDIT,
+    responses=errors(400, 404, 409, 413, 422),
+)
 async def move_obstacle(
     obstacle_id: str, body: MoveIn, session: SessionDep, who: Actor
 ) -> ObstacleOut:
@@ -68,7 +77,7 @@ async def move_obstacle(
     return _out(session, new)
 
 
-@router.delete("/obstacles/{obstacle_id}", responses=errors(404, 409, 422))
+@router.delete("/obstacles/{obstacle_id}", dependencies=_EDIT, responses=errors(404, 409, 422))
 async def delete_obstacle(obstacle_id: str, session: SessionDep, who: Actor) -> ObstacleOut:
     old = _find(session, obstacle_id)
     obstacles = tuple(o for o in session.map.obstacles if o.id != obstacle_id)
@@ -78,7 +87,7 @@ async def delete_obstacle(obstacle_id: str, session: SessionDep, who: Actor) -> 
     return _out(session, old)
 
 
-@router.put("/start", responses=errors(400, 409, 413, 422))
+@router.put("/start", dependencies=_EDIT, responses=errors(400, 409, 413, 422))
 async def set_start(body: StartIn, session: SessionDep, who: Actor) -> dict[str, object]:
     start = StartPose(body.name, body.x_m, body.y_m, body.heading_rad)
     _checked(session.map.with_start(start))
@@ -90,7 +99,7 @@ def _when(session: RobotSession) -> str:
     return "now" if session.run_state == "idle" else "at the next reset"
 
 
-@router.put("/goal", responses=errors(400, 409, 413, 422))
+@router.put("/goal", dependencies=_EDIT, responses=errors(400, 409, 413, 422))
 async def set_goal(body: GoalIn, session: SessionDep, who: Actor) -> dict[str, object]:
     new = _checked(session.map.with_goal(Goal(body.name, body.x_m, body.y_m)))
     # The goal named first is the one the session drives to.
@@ -101,7 +110,9 @@ async def set_goal(body: GoalIn, session: SessionDep, who: Actor) -> dict[str, o
     return {"type": "goal", "map_version": session.map_version, "goal_xy_m": [body.x_m, body.y_m]}
 
 
-@router.post("/access_points", status_code=201, responses=errors(400, 409, 413, 422))
+@router.post(
+    "/access_points", status_code=201, dependencies=_EDIT, responses=errors(400, 409, 413, 422)
+)
 async def add_access_point(
     body: AccessPointIn, session: SessionDep, who: Actor
 ) -> dict[str, object]:

@@ -17,6 +17,33 @@ export interface Attitude {
   yaw_rad: number | null;
 }
 
+export interface BehaviourInputOut {
+  name: string;
+  x: number[];
+}
+
+export interface BehaviourOut {
+  type?: "behaviour";
+  name: string;
+  active: string;
+  in_use: boolean;
+  inputs: BehaviourInputOut[];
+  outputs: string[];
+  sets: NetworkSetOut[];
+}
+
+export interface BehaviourUseIn {
+  type?: "behaviour_use";
+  use: string;
+}
+
+export interface BehavioursOut {
+  type?: "behaviours";
+  controller: string;
+  version: number;
+  behaviours: BehaviourOut[];
+}
+
 export interface CommandOut {
   speed_mps: number;
   turn_rate_radps: number;
@@ -46,6 +73,18 @@ export interface ErrorOut {
   detail: string;
 }
 
+export interface FitOut {
+  method: string;
+  outputs: string[];
+  train: RmseOut;
+  held_out: RmseOut;
+  pairs: number | null;
+  train_pairs: number | null;
+  held_out_pairs: number | null;
+  demo_s: number | null;
+  demos: string[];
+}
+
 export interface GoalIn {
   type?: "goal";
   x_m: number;
@@ -58,6 +97,11 @@ export interface HubLinkOut {
   url: string;
   reason: string;
   bad_lines: number;
+}
+
+export interface InputCurvesOut {
+  name: string;
+  terms: TermCurveOut[];
 }
 
 export interface LaserOut {
@@ -168,6 +212,18 @@ export interface MoveIn {
   type?: "move";
   dx_m: number;
   dy_m: number;
+}
+
+export interface NetworkSetOut {
+  type?: "network_set";
+  name: string;
+  origin: "hand-tuned" | "command-line" | "upload";
+  active: boolean;
+  version: number;
+  comment: string;
+  loaded_by: string | null;
+  fit: FitOut | null;
+  inputs: InputCurvesOut[];
 }
 
 export interface ObstacleIn {
@@ -294,6 +350,73 @@ export interface RecordingSummary {
   recording: boolean;
 }
 
+export interface ReplayMarkerOut {
+  time_s: number;
+  kind: string;
+  text: string;
+}
+
+export interface ReplayOtherOut {
+  file: string;
+  controller: string;
+  time_s: number;
+  pose: PoseOut | null;
+  speed_mps: number;
+  command: CommandOut;
+  trajectory_xy_m: number[][];
+}
+
+export interface ReplayOut {
+  files: string[];
+  time_s: number;
+  start_s: number;
+  end_s: number;
+  cycle: number;
+  cycles: number;
+  period_s: number;
+  playing: boolean;
+  speed: number;
+  map_from: string;
+  events: ReplayMarkerOut[];
+  others: ReplayOtherOut[];
+  type?: "replay";
+}
+
+export interface ReplaySeekIn {
+  type?: "replay_seek";
+  time_s: number;
+}
+
+export interface ReplaySpeedIn {
+  type?: "replay_speed";
+  speed: number;
+}
+
+export interface ReplayState {
+  files: string[];
+  time_s: number;
+  start_s: number;
+  end_s: number;
+  cycle: number;
+  cycles: number;
+  period_s: number;
+  playing: boolean;
+  speed: number;
+  map_from: string;
+  events: ReplayMarkerOut[];
+  others: ReplayOtherOut[];
+}
+
+export interface ReplayStepIn {
+  type?: "replay_step";
+  cycles?: number;
+}
+
+export interface RmseOut {
+  before: (number | null)[];
+  after: (number | null)[];
+}
+
 export interface RunOut {
   type?: "run";
   run_state: "idle" | "running" | "paused" | "finished";
@@ -380,6 +503,7 @@ export interface StateOut {
   map_version: number;
   lease: LeaseState;
   record: RecordStatus;
+  replay: ReplayState | null;
 }
 
 export interface TeleopIn {
@@ -393,6 +517,13 @@ export interface TeleopOut {
   speed_mps: number;
   turn_rate_radps: number;
   deadman_s: number;
+}
+
+export interface TermCurveOut {
+  label: string;
+  kind: string;
+  params: number[];
+  mu: number[];
 }
 
 export interface TermEdit {

@@ -1,11 +1,14 @@
 // The map: obstacles, grid heat map, robot, sonar, laser scan, trails, the planner's path
-// and carrot, start, goal, access points.
+// and carrot, start, goal, access points; in a replay the recorded path up to the time shown
+// and a second recording's path and pose, with a legend (./replay.ts).
 // Drag with the pan tool (or the middle button) to pan, wheel to zoom; other tools go to the
 // editor's pointer handler in world metres.
+import type { TrajectoryOut } from "../../generated/api";
 import { el, type Panel, type View } from "../../core/panel";
 import { drawLaser } from "./laser";
 import { drawGoal, drawGrid, drawPreview, drawRobot, drawTrail, drawWorld, toWorld } from "./layers";
 import { drawPlan } from "./plan";
+import { drawReplay } from "./replay";
 
 export const mapPanel: Panel = (ctx) => {
   const canvas = el("canvas", { id: "map-canvas", "data-testid": "map" });
@@ -15,6 +18,9 @@ export const mapPanel: Panel = (ctx) => {
   let dirty = true;
   let countedGrid: Uint8Array | null = null;
   let raf = 0;
+  // A replay's recorded path (GET /api/trajectory), asked for once the state says it is one.
+  let recorded: TrajectoryOut | null = null;
+  let askedTrajectory = false;
 
   const fit = (): void => {
     const m = ctx.store.value.world;
@@ -47,7 +53,24 @@ export const mapPanel: Panel = (ctx) => {
       for (const v of s.grid.cells) if (v > 0) n++;
       canvas.dataset["gridOccupied"] = String(n);
     }
-    if (s.state) canvas.dataset["time"] = s.state.time_s.toFixed(1);
+    if (s.state) {
+      canvas.dataset["time"] = s.state.time_s.toFixed(1);
+      const p = s.state.pose_true;
+      canvas.dataset["pose"] = `${p.x_m.toFixed(2)},${p.y_m.toFixed(2)},${p.heading_rad.toFixed(2)}`;
+    }
+    const replay = s.state?.replay ?? null;
+    if (replay !== null && !askedTrajectory) {
+      askedTrajectory = true;
+      ctx.api
+        .call<TrajectoryOut>("GET", "/api/trajectory")
+        .then((t) => {
+          recorded = t;
+          schedule();
+        })
+        .catch(() => {
+          askedTrajectory = false; // try again with the next state
+        });
+    }
     const g = canvas.getContext("2d");
     if (!g) return;
     g.fillStyle = "#f7f7f2";
@@ -55,7 +78,13 @@ export const mapPanel: Panel = (ctx) => {
     drawGrid(g, view, w, h, s.grid);
     if (s.world) drawWorld(g, view, w, h, s.world);
     drawTrail(g, view, w, h, s.odomTrail, "#a8a29e");
-    drawTrail(g, view, w, h, s.trail, "#1d3557");
+    if (replay !== null && s.state) {
+      const [shown, others] = drawReplay(g, view, w, h, replay, recorded, s.state.controller);
+      canvas.dataset["replayPoints"] = String(shown);
+      canvas.dataset["otherPoints"] = String(others);
+    } else {
+      drawTrail(g, view, w, h, s.trail, "#1d3557");
+    }
     drawTrail(g, view, w, h, s.estTrail, "#6a4c93");
     canvas.dataset["odomPoints"] = String(s.odomTrail.length);
     // What the laser and plan layers drew, for tests: echoes, and the path's points.

@@ -1,7 +1,11 @@
 // Time series with uPlot: roll/pitch/yaw (estimated vs true), steering and speed, step time.
+// In a replay with a second recording (state.replay.others), its yaw and speed are overlaid
+// on the first two plots; the plots are made with the first state, when that is known.
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
+import type { StateOut } from "../../generated/api";
 import { el, type Panel } from "../../core/panel";
+import { OTHER_COLOUR } from "../replay/colours";
 
 const POINTS = 600;
 
@@ -12,44 +16,84 @@ interface Series {
   colors: string[];
 }
 
-const PLOTS: Series[] = [
-  { title: "attitude (deg)", id: "plot-euler", labels: ["roll", "pitch", "yaw", "yaw est"], colors: ["#e63946", "#2a9d8f", "#1d3557", "#f4a261"] },
-  { title: "steering (deg), speed (m/s)", id: "plot-drive", labels: ["steering", "speed"], colors: ["#6a4c93", "#2a9d8f"] },
-  { title: "navigator step (µs)", id: "plot-step", labels: ["step"], colors: ["#555"] },
-];
-
 const deg = (r: number | null | undefined): number | null => (r === null || r === undefined ? null : (r * 180) / Math.PI);
+
+// The plots; `other` names a second recording whose series are overlaid (null: none).
+function plotsFor(other: string | null): Series[] {
+  const extra = (label: string): string[] => (other === null ? [] : [`${label} · ${other}`]);
+  const extraColour = other === null ? [] : [OTHER_COLOUR];
+  return [
+    {
+      title: "attitude (deg)",
+      id: "plot-euler",
+      labels: ["roll", "pitch", "yaw", "yaw est", ...extra("yaw")],
+      colors: ["#e63946", "#2a9d8f", "#1d3557", "#f4a261", ...extraColour],
+    },
+    {
+      title: "steering (deg), speed (m/s)",
+      id: "plot-drive",
+      labels: ["steering", "speed", ...extra("speed")],
+      colors: ["#6a4c93", "#2a9d8f", ...extraColour],
+    },
+    { title: "navigator step (µs)", id: "plot-step", labels: ["step"], colors: ["#555"] },
+  ];
+}
+
+// One row of values per plot, in the order of plotsFor's labels.
+function rowsOf(st: StateOut, withOther: boolean): (number | null)[][] {
+  const est = st.attitude_est;
+  const o = st.replay?.others[0];
+  return [
+    [
+      deg(st.attitude_true.roll_rad),
+      deg(st.attitude_true.pitch_rad),
+      deg(st.attitude_true.yaw_rad),
+      deg(est?.yaw_rad),
+      ...(withOther ? [deg(o?.pose?.heading_rad)] : []),
+    ],
+    [deg(st.command.steering_rad ?? st.command.turn_rate_radps), st.speed_mps, ...(withOther ? [o?.speed_mps ?? null] : [])],
+    [st.loop.step_time_us],
+  ];
+}
+
+function shortName(file: string): string {
+  const stem = file.replace(/\.mcap$/, "");
+  return stem.length > 18 ? `${stem.slice(0, 17)}…` : stem;
+}
 
 export const plotsPanel: Panel = (ctx) => {
   ctx.root.append(el("h2", {}, "Plots"));
-  const data: (number | null)[][][] = PLOTS.map((p) => [[], ...p.labels.map(() => [])]);
-  const plots = PLOTS.map((p, i) => {
-    const box = el("div", { id: p.id, class: "plot", "data-points": "0" });
-    ctx.root.append(box);
-    const opts: uPlot.Options = {
-      title: p.title,
-      width: 380,
-      height: 130,
-      scales: { x: { time: false } },
-      legend: { show: true },
-      series: [{ label: "t (s)" }, ...p.labels.map((label, k) => ({ label, stroke: p.colors[k] ?? "#000" }))],
-    };
-    return { box, plot: new uPlot(opts, data[i] as uPlot.AlignedData, box) };
-  });
+  let plots: { box: HTMLDivElement; plot: uPlot }[] = [];
+  let data: (number | null)[][][] = [];
+  let withOther = false;
+  const build = (st: StateOut): void => {
+    const other = st.replay?.others[0]?.file;
+    withOther = other !== undefined;
+    const defs = plotsFor(other === undefined ? null : shortName(other));
+    data = defs.map((p) => [[], ...p.labels.map(() => [])]);
+    plots = defs.map((p, i) => {
+      const box = el("div", { id: p.id, class: "plot", "data-points": "0", "data-series": String(p.labels.length) });
+      ctx.root.append(box);
+      const opts: uPlot.Options = {
+        title: p.title,
+        width: 380,
+        height: 130,
+        scales: { x: { time: false } },
+        legend: { show: true },
+        series: [{ label: "t (s)" }, ...p.labels.map((label, k) => ({ label, stroke: p.colors[k] ?? "#000" }))],
+      };
+      return { box, plot: new uPlot(opts, data[i] as uPlot.AlignedData, box) };
+    });
+  };
   let lastT = -1;
   let lastDraw = 0;
   const unsub = ctx.store.subscribe((s) => {
     const st = s.state;
     if (!st || st.time_s === lastT) return;
+    if (plots.length === 0) build(st);
     if (st.time_s < lastT) for (const d of data) for (const col of d) col.length = 0;
     lastT = st.time_s;
-    const est = st.attitude_est;
-    const rows: (number | null)[][] = [
-      [deg(st.attitude_true.roll_rad), deg(st.attitude_true.pitch_rad), deg(st.attitude_true.yaw_rad), deg(est?.yaw_rad)],
-      [deg(st.command.steering_rad ?? st.command.turn_rate_radps), st.speed_mps],
-      [st.loop.step_time_us],
-    ];
-    rows.forEach((values, i) => {
+    rowsOf(st, withOther).forEach((values, i) => {
       const d = data[i];
       if (!d) return;
       d[0]?.push(st.time_s);
