@@ -28,7 +28,6 @@ a time; :attr:`lock` is there for the websocket, which reads a state and its gri
 from __future__ import annotations
 
 import asyncio
-import bisect
 import contextlib
 import math
 import threading
@@ -83,9 +82,6 @@ class _Other:
         tl = self.timeline
         j = tl.index_at(tl.start_s + since_start_s)
         pose = tl.pose_true(j)
-        trajectory = self.points[: bisect.bisect_right(self.indices, j)]
-        if pose is not None:
-            trajectory = [*trajectory, [pose[0], pose[1]]]
         speed, _turn = tl.speed_estimate(j)
         return {
             "file": tl.name,
@@ -96,7 +92,16 @@ class _Other:
             else {"x_m": pose[0], "y_m": pose[1], "heading_rad": pose[2]},
             "speed_mps": speed,
             "command": tl.command(j),
-            "trajectory_xy_m": trajectory,
+        }
+
+    def path(self) -> dict[str, object]:
+        """The whole thinned path (:class:`server.wire.ReplayPathOut`)."""
+        tl = self.timeline
+        return {
+            "file": tl.name,
+            "controller": tl.controller,
+            "time_s": [tl.times_s[i] for i in self.indices],
+            "xy_m": self.points,
         }
 
 
@@ -255,9 +260,11 @@ class ReplaySource:
             return "running"
         return "finished" if self.index >= self.primary.cycles - 1 else "paused"
 
-    def status(self) -> dict[str, object]:
+    def status(self, *, full: bool = False) -> dict[str, object]:
         """The state's ``replay`` key (:class:`server.wire.ReplayState`), its numbers rounded
-        as the state's are (:func:`server.telemetry.finite_json`)."""
+        as the state's are (:func:`server.telemetry.finite_json`); ``full`` adds what does
+        not change while it plays, for ``GET /api/replay`` (:class:`server.schemas.ReplayOut`):
+        the events and the other recordings' paths."""
         with self.lock:
             tl = self.primary
             since_start_s = self.time_s - tl.start_s
@@ -272,9 +279,11 @@ class ReplaySource:
                 "playing": self.playing,
                 "speed": self.speed,
                 "map_from": tl.map_from,
-                "events": self._events,
                 "others": [o.at(since_start_s) for o in self._others],
             }
+            if full:
+                status["events"] = self._events
+                status["paths"] = [o.path() for o in self._others]
         clean = finite_json(status)
         assert isinstance(clean, dict)
         return clean

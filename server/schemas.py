@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, WithJsonSchema
 from pydantic_core import PydanticCustomError
 
-from server.wire import ReplayState
+from server.wire import ReplayMarkerOut, ReplayPathOut, ReplayState
 
 __all__ = [
     "DISPLAY_NAME_MAX_CHARS",
@@ -417,9 +417,12 @@ REPLAY_MAX_SPEED = 20.0
 
 class ReplayOut(ReplayState):
     """The replay (``GET /api/replay`` and the answer of every playback control): the
-    state's ``replay`` key."""
+    state's ``replay`` key, with the events as timeline markers and the second
+    recording's whole path (what the state leaves out: it does not change)."""
 
     type: Literal["replay"] = "replay"
+    events: list[ReplayMarkerOut]
+    paths: list[ReplayPathOut]
 
 
 class ReplaySpeedIn(_Model):

@@ -26,6 +26,7 @@ __all__ = [
     "RecordStatus",
     "ReplayMarkerOut",
     "ReplayOtherOut",
+    "ReplayPathOut",
     "ReplayState",
     "SnapshotMsg",
     "SonarOut",
@@ -155,8 +156,8 @@ class ReplayMarkerOut(_Wire):
 
 class ReplayOtherOut(_Wire):
     """A second recording replayed beside the first, at the same time since its start:
-    its true pose now, its trajectory up to now (thinned to points some cm apart), its
-    speed (from its poses) and the command it sent."""
+    its true pose now, its speed (from its poses) and the command it sent. Its path is in
+    ``GET /api/replay`` (:class:`ReplayPathOut`), read once, not resent with every state."""
 
     file: str
     controller: str
@@ -164,15 +165,25 @@ class ReplayOtherOut(_Wire):
     pose: PoseOut | None
     speed_mps: float
     command: CommandOut
-    trajectory_xy_m: list[list[float]]
+
+
+class ReplayPathOut(_Wire):
+    """A second recording's whole true path, thinned to points some cm apart: the time of
+    each (s, its own clock) and where it was."""
+
+    file: str
+    controller: str
+    time_s: list[float]
+    xy_m: list[list[float]]
 
 
 class ReplayState(_Wire):
     """The replay (``nfnav replay``; null in a live console): the files, the time shown
     and the recording's span (s, its own clock), the cycle shown of how many, the control
-    period, whether it plays and how fast (× real time), the events as timeline markers,
-    where the map came from (map.json, /map lines, trajectory bounds) and the second
-    recording, if any."""
+    period, whether it plays and how fast (× real time), where the map came from
+    (map.json, /map lines, trajectory bounds) and the second recording, if any, now. What
+    does not change while it plays (the events, the second recording's path) is in
+    ``GET /api/replay`` only, so a delta does not carry it again."""
 
     files: list[str]
     time_s: float
@@ -184,7 +195,6 @@ class ReplayState(_Wire):
     playing: bool
     speed: float
     map_from: str
-    events: list[ReplayMarkerOut]
     others: list[ReplayOtherOut]
 
 

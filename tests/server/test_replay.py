@@ -293,10 +293,16 @@ def test_two_recordings_side_by_side(live_run: LiveRun, tmp_path: Path) -> None:
         pose = timeline.pose_true(i)
         assert pose is not None
         assert (o["pose"]["x_m"], o["pose"]["y_m"]) == pytest.approx(pose[:2], abs=1e-5)
-        assert o["trajectory_xy_m"][-1] == pytest.approx(list(pose[:2]), abs=1e-5)
-        assert o["trajectory_xy_m"][0] == pytest.approx(list(timeline.pose_true(0)[:2]), abs=1e-5)  # type: ignore[index]
-        assert 2 < len(o["trajectory_xy_m"]) <= i + 2
         assert o["speed_mps"] == pytest.approx(timeline.speed_estimate(i)[0], abs=1e-5)
+        # Its whole path comes with GET /api/replay (once), not with every state.
+        assert "trajectory_xy_m" not in o and "events" not in c.get("/api/state").json()["replay"]
+        (path,) = status["paths"]
+        assert path["file"] == "other.mcap" and path["controller"] == "bbfh"
+        assert path["xy_m"][0] == pytest.approx(list(timeline.pose_true(0)[:2]), abs=1e-5)  # type: ignore[index]
+        assert path["time_s"] == sorted(path["time_s"]) and path["time_s"][-1] <= timeline.end_s
+        assert 2 < len(path["xy_m"]) == len(path["time_s"]) <= timeline.cycles
+        # So a state's replay key stays small however long the recordings are.
+        assert len(json.dumps(c.get("/api/state").json()["replay"])) < 1500
 
 
 def test_the_replay_api_answers_as_declared(live_run: LiveRun) -> None:

@@ -1,9 +1,10 @@
 """Playback of a recording in a console started by ``nfnav replay``: status, play, pause,
 speed, seek, step.
 
-Every answer is the replay's status (:class:`~server.schemas.ReplayOut`, the state's
-``replay`` key). The controls change what every viewer sees, so they need the token and the
-lease, as every control does; the status needs only to be allowed to watch. A live console
+Every answer is the replay's status (:class:`~server.schemas.ReplayOut`: the state's
+``replay`` key, with the events and the second recording's path). The controls change what
+every viewer sees, so they need the token and the lease, as every control does; the status
+needs only to be allowed to watch. A live console
 (``nfnav serve``) has nothing to play back: these routes answer 409 there and say how to
 start a replay.
 """
@@ -42,12 +43,13 @@ ReplayDep = Annotated[ReplaySource, Depends(get_replay)]
 
 
 def replay_out(replay: ReplaySource) -> ReplayOut:
-    return ReplayOut.model_validate(replay.status())
+    return ReplayOut.model_validate(replay.status(full=True))
 
 
 @router.get("", responses=errors(409, 422))
 async def get_replay_status(replay: ReplayDep) -> ReplayOut:
-    """The files, the time shown and the span, playing or not, the speed, the events."""
+    """The files, the time shown and the span, playing or not, the speed, the events, the
+    second recording's path."""
     return replay_out(replay)
 
 

@@ -363,7 +363,6 @@ export interface ReplayOtherOut {
   pose: PoseOut | null;
   speed_mps: number;
   command: CommandOut;
-  trajectory_xy_m: number[][];
 }
 
 export interface ReplayOut {
@@ -377,9 +376,17 @@ export interface ReplayOut {
   playing: boolean;
   speed: number;
   map_from: string;
-  events: ReplayMarkerOut[];
   others: ReplayOtherOut[];
   type?: "replay";
+  events: ReplayMarkerOut[];
+  paths: ReplayPathOut[];
+}
+
+export interface ReplayPathOut {
+  file: string;
+  controller: string;
+  time_s: number[];
+  xy_m: number[][];
 }
 
 export interface ReplaySeekIn {
@@ -403,7 +410,6 @@ export interface ReplayState {
   playing: boolean;
   speed: number;
   map_from: string;
-  events: ReplayMarkerOut[];
   others: ReplayOtherOut[];
 }
 

@@ -3,11 +3,12 @@
 // and a second recording's path and pose, with a legend (./replay.ts).
 // Drag with the pan tool (or the middle button) to pan, wheel to zoom; other tools go to the
 // editor's pointer handler in world metres.
-import type { TrajectoryOut } from "../../generated/api";
+import type { ReplayPathOut, TrajectoryOut } from "../../generated/api";
 import { el, type Panel, type View } from "../../core/panel";
 import { drawLaser } from "./laser";
 import { drawGoal, drawGrid, drawPreview, drawRobot, drawTrail, drawWorld, toWorld } from "./layers";
 import { drawPlan } from "./plan";
+import { replaySummary } from "../replay/summary";
 import { drawReplay } from "./replay";
 
 export const mapPanel: Panel = (ctx) => {
@@ -20,6 +21,7 @@ export const mapPanel: Panel = (ctx) => {
   let raf = 0;
   // A replay's recorded path (GET /api/trajectory), asked for once the state says it is one.
   let recorded: TrajectoryOut | null = null;
+  let otherPaths: ReplayPathOut[] = []; // a second recording's whole path (GET /api/replay)
   let askedTrajectory = false;
 
   const fit = (): void => {
@@ -61,10 +63,10 @@ export const mapPanel: Panel = (ctx) => {
     const replay = s.state?.replay ?? null;
     if (replay !== null && !askedTrajectory) {
       askedTrajectory = true;
-      ctx.api
-        .call<TrajectoryOut>("GET", "/api/trajectory")
-        .then((t) => {
+      Promise.all([ctx.api.call<TrajectoryOut>("GET", "/api/trajectory"), replaySummary(ctx.api)])
+        .then(([t, summary]) => {
           recorded = t;
+          otherPaths = summary.paths;
           schedule();
         })
         .catch(() => {
@@ -79,7 +81,7 @@ export const mapPanel: Panel = (ctx) => {
     if (s.world) drawWorld(g, view, w, h, s.world);
     drawTrail(g, view, w, h, s.odomTrail, "#a8a29e");
     if (replay !== null && s.state) {
-      const [shown, others] = drawReplay(g, view, w, h, replay, recorded, s.state.controller);
+      const [shown, others] = drawReplay(g, view, w, h, replay, recorded, otherPaths, s.state.controller);
       canvas.dataset["replayPoints"] = String(shown);
       canvas.dataset["otherPoints"] = String(others);
     } else {

@@ -1,8 +1,9 @@
 // The replay layer (a console started by `nfnav replay`): the recorded path of the file shown
 // up to the time shown (the whole path faint), a second recording's path so far and where it
-// is, and a legend naming both. The path shown comes from GET /api/trajectory, read once:
-// a seek would cut a trail built from the deltas.
-import type { ReplayState, TrajectoryOut } from "../../generated/api";
+// is, and a legend naming both. The path shown comes from GET /api/trajectory and the second
+// recording's from GET /api/replay, each read once: a seek would cut a trail built from the
+// deltas, and a path resent with every state would be most of the stream.
+import type { ReplayPathOut, ReplayState, TrajectoryOut } from "../../generated/api";
 import type { View } from "../../core/panel";
 import { OTHER_COLOUR, PRIMARY_COLOUR } from "../replay/colours";
 import { type Ctx2D, drawTrail, toScreen } from "./layers";
@@ -28,8 +29,17 @@ export function allPoints(t: TrajectoryOut | null): [number, number][] {
   return t.x_m.map((x, i) => [x, t.y_m[i] ?? 0] as [number, number]);
 }
 
-function xy(points: number[][]): [number, number][] {
-  return points.map((p) => [p[0] ?? 0, p[1] ?? 0] as [number, number]);
+// A second recording's path up to its time `timeS` (its points' times are in order).
+export function otherPathUpTo(path: ReplayPathOut | undefined, timeS: number): [number, number][] {
+  if (path === undefined) return [];
+  const out: [number, number][] = [];
+  for (let i = 0; i < path.time_s.length; i++) {
+    const ti = path.time_s[i];
+    const p = path.xy_m[i];
+    if (ti === undefined || p === undefined || ti > timeS + 1e-6) break;
+    out.push([p[0] ?? 0, p[1] ?? 0]);
+  }
+  return out;
 }
 
 // Draws the layer; returns [points of the path shown, points of the other recordings].
@@ -40,6 +50,7 @@ export function drawReplay(
   h: number,
   replay: ReplayState,
   recorded: TrajectoryOut | null,
+  paths: ReplayPathOut[],
   controller: string,
 ): [number, number] {
   drawTrail(g, v, w, h, allPoints(recorded), FAINT);
@@ -47,7 +58,11 @@ export function drawReplay(
   drawTrail(g, v, w, h, shown, PRIMARY_COLOUR);
   let others = 0;
   for (const o of replay.others) {
-    const pts = xy(o.trajectory_xy_m);
+    const pts = otherPathUpTo(
+      paths.find((p) => p.file === o.file),
+      o.time_s,
+    );
+    if (o.pose) pts.push([o.pose.x_m, o.pose.y_m]);
     others += pts.length;
     drawTrail(g, v, w, h, pts, OTHER_COLOUR);
     if (o.pose) {

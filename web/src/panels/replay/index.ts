@@ -1,13 +1,15 @@
 // The replay's timeline (a console started by `nfnav replay`): play / pause, the speed, a
 // slider over the recording's span with its events as markers (a click jumps there), a
 // cycle back and forward, the time shown and the files. Every control goes through
-// /api/replay; what is shown comes back with the state (state.replay), like everything else.
+// /api/replay; what is shown comes back with the state (state.replay), like everything else,
+// but the events, which do not change, come once from GET /api/replay (./summary.ts).
 // Keys: space plays or pauses, the left and right arrows step (not while typing or on the
 // slider, which has arrows of its own).
-import type { ReplayState } from "../../generated/api";
+import type { ReplayMarkerOut, ReplayState } from "../../generated/api";
 import { el, type Panel } from "../../core/panel";
 import { OTHER_COLOUR, PRIMARY_COLOUR } from "./colours";
 import { fraction, markerColour, markerTitle } from "./markers";
+import { replaySummary } from "./summary";
 
 const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 4, 8, 20];
 // While the slider is dragged, a seek goes out at most this often (the last one always).
@@ -65,12 +67,28 @@ export const replayPanel: Panel = (ctx) => {
   });
 
   let markersFor = "";
+  let events: ReplayMarkerOut[] | null = null; // from GET /api/replay, once
+  let asked = false;
   const showMarkers = (r: ReplayState): void => {
-    const key = `${r.start_s}:${r.end_s}:${r.events.length}`;
+    if (events === null) {
+      if (!asked) {
+        asked = true;
+        replaySummary(ctx.api)
+          .then((summary) => {
+            events = summary.events;
+            if (shown) showMarkers(shown);
+          })
+          .catch(() => {
+            asked = false; // try again with the next state
+          });
+      }
+      return;
+    }
+    const key = `${r.start_s}:${r.end_s}:${events.length}`;
     if (key === markersFor) return;
     markersFor = key;
     markers.replaceChildren(
-      ...r.events.map((m) => {
+      ...events.map((m) => {
         const b = el("button", {
           class: "marker",
           title: markerTitle(m),
@@ -83,7 +101,7 @@ export const replayPanel: Panel = (ctx) => {
         return b;
       }),
     );
-    markers.dataset["count"] = String(r.events.length);
+    markers.dataset["count"] = String(events.length);
   };
 
   const unsub = ctx.store.subscribe((s) => {
