@@ -208,9 +208,12 @@ class RobotSession:
         # The next cycle may be slow without being a fault: the first after a start, a
         # navigator reset or a map edit sets the planner up (rasterises the map, first plan).
         self._overrun_grace = True
-        #: Wall-clock seconds between consecutive paced cycles of a running simulation
-        #: (the loop's jitter is their spread around the period; ``bench-server --soak``).
-        self.cycle_intervals_s: deque[float] = deque(maxlen=_CYCLE_INTERVALS)
+        #: The paced cycles of a running simulation (after a paced one), each as (interval,
+        #: busy, end interval) in s: since the previous one began its work (woken, and
+        #: holding the lock), how long this one then held the loop (the cycle and the
+        #: viewers' state), and between the two ends. The loop's jitter is the intervals'
+        #: spread around the period (``bench-server --soak``).
+        self.cycle_timing_s: deque[tuple[float, float, float]] = deque(maxlen=_CYCLE_INTERVALS)
         #: The recording and the live Foxglove feed (:mod:`server.recording`).
         self.recording = RecordHub(
             queue_frames=settings.record_queue_frames,
@@ -1014,7 +1017,9 @@ class RobotSession:
                     self._fault("control loop failed: see the debug log")
                 self._closing.wait(self.settings.control_period_s)
 
-    def _cycle_locked(self, *, while_running: bool = False) -> None:
+    def _cycle_locked(self, *, while_running: bool = False) -> tuple[float, float] | None:
+        """One cycle under the lock, then the new state announced; (when it began its
+        work, how long it held the loop) in monotonic s, or None when it did not run."""
         give_way_until = time.monotonic() + _GIVE_WAY_S
         while self._callers_waiting.is_set() and time.monotonic() < give_way_until:
             time.sleep(_GIVE_WAY_POLL_S)  # a REST handler or a viewer goes first
@@ -1022,14 +1027,15 @@ class RobotSession:
             if while_running and self.run_state != "running":
                 # Paused, reset or finished while this thread waited for the lock: the
                 # cycle it meant to run belongs to a run that is no longer going.
-                return
+                return None
+            started = time.monotonic()
             self._in_cycle = True
             try:
                 self._guarded_cycle()
             finally:
                 self._in_cycle = False
             if not self._publish_after_cycle:
-                return
+                return started, time.monotonic() - started
             self._publish_after_cycle = False
             if self._views_wanted():
                 # Paced and watched: the viewers' state and grid frame are built here, once
@@ -1037,12 +1043,14 @@ class RobotSession:
                 # so the event loop reads them without taking it (a cycle never waits for
                 # a viewer's state to be built).
                 self._cache_views()
+        busy = time.monotonic() - started
         self._announce()
+        return started, busy
 
     def _run_simulation(self) -> None:
         period = self.settings.control_period_s
         next_due = time.monotonic()
-        last = next_due
+        last = last_end = next_due
         paced = False
         while not self._closing.is_set():
             if self.run_state != "running":
@@ -1065,13 +1073,17 @@ class RobotSession:
                 self.rate_hz = cycles / max(1e-6, time.monotonic() - batch_start)
                 self._closing.wait(0.001)  # let the REST handlers take the lock
                 continue
-            self._cycle_locked(while_running=True)
+            timing = self._cycle_locked(while_running=True)
             now = time.monotonic()
-            dt = now - last
-            last = now
+            if timing is None:
+                paced = False
+                continue
+            started, busy = timing
+            dt = started - last
             self.rate_hz = 1.0 / dt if dt > 0 else 0.0
             if paced:  # the previous cycle was paced too: dt is one period's wall time
-                self.cycle_intervals_s.append(dt)
+                self.cycle_timing_s.append((dt, busy, started + busy - last_end))
+            last, last_end = started, started + busy
             paced = True
             next_due += period / k
             if next_due < now - 1.0:  # fell far behind (debugger, load): do not catch up

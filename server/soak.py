@@ -14,8 +14,12 @@ the numbers are the console's and not the harness's. Three kinds of client load 
   new one. Every viewer acknowledges each state it has handled, as the console's page does
   (:mod:`server.ws`).
 
-Measured after ``warmup_s``: the control loop's jitter (each paced cycle's wall interval
-minus the period, in ms: p50/p99/max of its magnitude), the telemetry latency of the
+Measured after ``warmup_s``: the control loop's jitter (``loop_jitter_ms``: the wall
+interval from one paced cycle's start to the next's, minus the period, in ms: p50/p99/max of
+its magnitude; a cycle starts when it is awake and holds the session's lock, so waking late
+and waiting for the lock count), how long each cycle then held the loop (``cycle_ms``: the
+cycle and the viewers' state it builds) and the jitter of the cycles' ends
+(``cycle_end_jitter_ms``, which adds the spread of ``cycle_ms``), the telemetry latency of the
 prompt viewers (state time-stamp to receipt, ms), the growth of the console's resident
 memory (this process, which holds no client), and counts of errors (server answers ≥ 500
 or unexpected 4xx, websocket failures, log records at ERROR from the server), viewers the
@@ -161,16 +165,19 @@ def run_soak(p: SoakParams) -> dict[str, object]:
         raise RuntimeError(f"the soak's clients failed (exit status {clients.returncode})")
     load = json.loads(out)
     period_s = settings.control_period_s
-    intervals = list(session.cycle_intervals_s)
-    skip = int(p.warmup_s / period_s)
-    jitter_ms = [abs(dt - period_s) * 1000.0 for dt in intervals[skip:]]
+    timing = np.array(list(session.cycle_timing_s)[int(p.warmup_s / period_s) :]).reshape(-1, 3)
+    jitter_ms = list(np.abs(timing[:, 0] - period_s) * 1000.0)
+    busy_ms = list(timing[:, 1] * 1000.0)
+    end_jitter_ms = list(np.abs(timing[:, 2] - period_s) * 1000.0)
     errors = [*load["errors"], *errors_log.lines]
     return {
         "viewers": p.viewers,
         "seconds": p.seconds,
         "rate_hz": p.rate_hz,
-        "cycles": len(intervals),
+        "cycles": len(timing),
         "loop_jitter_ms": percentiles(jitter_ms, ("p50", "p99", "max")),
+        "cycle_ms": percentiles(busy_ms, ("p50", "p99", "max")),
+        "cycle_end_jitter_ms": percentiles(end_jitter_ms, ("p50", "p99", "max")),
         "latency_ms": load["latency_ms"],
         "rss_growth_mb": round(rss_end - rss_start, 2),
         "errors": len(errors),

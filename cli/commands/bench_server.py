@@ -2,15 +2,19 @@
 
     nfnav bench-server [--viewers 20] [--seconds 30] [--map NAME] [--rate-hz 20] [--json]
     nfnav bench-server --soak [--viewers 50] [--seconds 600] [--map NAME] [--json]
+    nfnav bench-server --replay FILE.mcap [--replay-speed 10] [--viewers 20] [--json]
 
 Starts the console in-process on 127.0.0.1 (a free port, real-time simulator, BBFH driving
 to the map's goal and restarting when it arrives), connects ``--viewers`` websocket clients
 and measures, after a warm-up of 2 s: latency from each state's ``stamp_unix_s`` to its
 receipt (p50/p99, ms), bytes per second per viewer, and the grid frames' share of it.
+``--replay FILE.mcap``: the same viewers watch ``nfnav replay`` play the recording at
+``--replay-speed`` times real time (10 by default), from the start again when it ends.
 
 ``--soak``: the long run of :mod:`server.soak` (a controller running goal after goal with
 teleop bursts and map edits; prompt, slow and reconnecting viewers), printing
-``loop_jitter_ms`` {p50, p99, max}, ``latency_ms`` {p50, p99}, ``rss_growth_mb``,
+``loop_jitter_ms`` {p50, p99, max} (cycle starts), ``cycle_ms`` and ``cycle_end_jitter_ms``
+(likewise), ``latency_ms`` {p50, p99}, ``rss_growth_mb``,
 ``errors``, ``dropped_viewers`` and ``reconnects``; exit status 1 when any error was
 counted or a viewer was dropped.
 """
@@ -24,7 +28,11 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import cast
+from pathlib import Path
+from typing import TYPE_CHECKING, cast
+
+if TYPE_CHECKING:
+    from server.replay import ReplaySource
 
 __all__ = ["register"]
 
@@ -50,6 +58,10 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "of which some read slowly and some reconnect",
     )
     p.add_argument("--map", default="cluttered")
+    p.add_argument("--replay", type=Path, help="watch this recording replayed instead")
+    p.add_argument(
+        "--replay-speed", dest="replay_speed", type=float, default=10.0, help="× real time"
+    )
     p.add_argument("--rate-hz", dest="rate_hz", type=float, default=20.0)
     p.add_argument(
         "--ws-compression",
@@ -99,6 +111,17 @@ async def _run_viewers(url: str, n: int, seconds: float, session: object) -> lis
     return viewers
 
 
+def _replay(path: Path, speed: float) -> ReplaySource:
+    from core.record import RecordingError
+    from core.record.replay import load_timeline
+    from server.replay import ReplaySource
+
+    try:
+        return ReplaySource([load_timeline(path)], speed=speed, playing=True)
+    except RecordingError as exc:
+        raise ValueError(f"--replay {path}: {exc}") from None
+
+
 def _soak(args: argparse.Namespace) -> int:
     from server.settings import SettingsError
     from server.soak import SoakParams, run_soak
@@ -121,7 +144,8 @@ def _soak(args: argparse.Namespace) -> int:
     else:
         jit, lat = result["loop_jitter_ms"], result["latency_ms"]
         print(
-            f"soak: {params.viewers} viewers, {params.seconds:g} s: loop jitter {jit}, "
+            f"soak: {params.viewers} viewers, {params.seconds:g} s: loop jitter {jit}, cycle "
+            f"{result['cycle_ms']} ms, "
             f"latency {lat} ms, RSS growth {result['rss_growth_mb']} MB, errors "
             f"{result['errors']}, dropped viewers {result['dropped_viewers']}, reconnects "
             f"{result['reconnects']}"
@@ -160,7 +184,8 @@ def _bench(args: argparse.Namespace) -> int:
             },
             {},
         )
-        app = create_app(settings)
+        replay = None if args.replay is None else _replay(args.replay, args.replay_speed)
+        app = create_app(settings, replay)
     except (SettingsError, ValueError) as exc:
         print(f"nfnav: error: {exc}", file=sys.stderr)
         return 2
@@ -179,6 +204,11 @@ def _bench(args: argparse.Namespace) -> int:
 
         headers = {"Authorization": f"Bearer {token}"}
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers) as http:
+            if replay is not None:
+                while not restarter.wait(0.2):
+                    if not replay.playing:  # at the end: from the start again
+                        http.post("/api/replay/play")
+                return
             http.post("/api/run/start")
             while not restarter.wait(0.5):
                 if session.run_state == "finished":
@@ -200,6 +230,9 @@ def _bench(args: argparse.Namespace) -> int:
         "viewers": args.viewers,
         "seconds": args.seconds,
         "rate_hz": args.rate_hz,
+        "replay": None
+        if args.replay is None
+        else {"file": args.replay.name, "speed": args.replay_speed},
         "latency_ms": {
             "p50": round(float(np.percentile(lat, 50)), 2) if lat.size else None,
             "p99": round(float(np.percentile(lat, 99)), 2) if lat.size else None,

@@ -24,11 +24,14 @@ def test_a_short_soak_counts_no_errors_and_measures_everything() -> None:
     assert r["http_requests"] > 50  # the controller kept working: polls, teleop, edits
     assert r["deltas_measured"] > 100
     jitter, latency = r["loop_jitter_ms"], r["latency_ms"]
-    assert isinstance(jitter, dict) and isinstance(latency, dict)
+    busy, end_jitter = r["cycle_ms"], r["cycle_end_jitter_ms"]
+    assert all(isinstance(d, dict) for d in (jitter, latency, busy, end_jitter))
     assert r["cycles"] > 100  # the loop ran at its rate for most of the 30 s
-    for value in (*jitter.values(), *latency.values()):
+    for value in (*jitter.values(), *latency.values(), *busy.values(), *end_jitter.values()):
         assert isinstance(value, float) and math.isfinite(value) and value >= 0.0
-    assert jitter["p50"] <= jitter["p99"] <= jitter["max"]
+    for d in (jitter, busy, end_jitter):
+        assert d["p50"] <= d["p99"] <= d["max"]
+    assert busy["p50"] > 0.0  # a cycle takes time: the timing is the cycle's own
     assert latency["p50"] <= latency["p99"]
     assert isinstance(r["rss_growth_mb"], float) and r["rss_growth_mb"] < 200.0
 
