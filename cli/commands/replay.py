@@ -83,9 +83,9 @@ def _timelines(files: list[str]) -> list[Timeline]:
 def cmd_replay(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from cli.commands.serve import listening_socket
+    from cli.commands.serve import listening_socket, note_if_page_missing
     from core.nav.registry import controller_names
-    from server.app import create_app, default_web_dir, uvicorn_config
+    from server.app import create_app, uvicorn_config
     from server.replay import ReplaySource, speed_problem
     from server.settings import SettingsError, load_settings
 
@@ -137,15 +137,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             f"is drawn on {first.map.name}",
             file=sys.stderr,
         )
-    web_dir = settings.web_dir or default_web_dir()
-    if not (web_dir / "index.html").is_file():
-        print(
-            f"nfnav: note: the console's web app is not built ({web_dir} has no index.html); "
-            "the REST and websocket API run, the page does not. In a source checkout run "
-            "`make web` (or: cd web && npm ci && npm run build)",
-            file=sys.stderr,
-            flush=True,
-        )
+    note_if_page_missing(settings)
     with _quiet_stop() as stopped_by:
         uvicorn.Server(uvicorn_config(app, settings)).run(sockets=[sock])
     if stopped_by:

@@ -44,10 +44,14 @@ import argparse
 import os
 import socket
 import sys
+from typing import TYPE_CHECKING
 
 from core.nav.registry import NETWORK_NAMES
 
-__all__ = ["listening_socket", "register"]
+if TYPE_CHECKING:
+    from server.settings import Settings
+
+__all__ = ["listening_socket", "note_if_page_missing", "register"]
 
 
 _BACKLOG = 128  # connections the system queues before the server accepts them
@@ -72,6 +76,21 @@ def listening_socket(host: str, port: int) -> socket.socket:
         sock.close()
         raise
     return sock
+
+
+def note_if_page_missing(settings: Settings) -> None:
+    """Say so on stderr when the web app is not built: the API runs, the page does not."""
+    from server.app import default_web_dir
+
+    web_dir = settings.web_dir or default_web_dir()
+    if not (web_dir / "index.html").is_file():
+        print(
+            f"nfnav: note: the console's web app is not built ({web_dir} has no index.html); "
+            "the REST and websocket API run, the page does not. In a source checkout run "
+            "`make web` (or: cd web && npm ci && npm run build)",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -186,7 +205,7 @@ def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from core.drivers.errors import DriverError
-    from server.app import create_app, default_web_dir, uvicorn_config
+    from server.app import create_app, uvicorn_config
     from server.settings import SettingsError, load_settings
 
     flags: dict[str, object] = {
@@ -286,14 +305,6 @@ def _serve(args: argparse.Namespace) -> int:
     if settings.record_dir is not None:
         every = "every run is recorded" if settings.record_runs else "recordings"
         print(f"recording: {every} to {settings.record_dir}", flush=True)
-    web_dir = settings.web_dir or default_web_dir()
-    if not (web_dir / "index.html").is_file():
-        print(
-            f"nfnav: note: the console's web app is not built ({web_dir} has no index.html); "
-            "the REST and websocket API run, the page does not. In a source checkout run "
-            "`make web` (or: cd web && npm ci && npm run build)",
-            file=sys.stderr,
-            flush=True,
-        )
+    note_if_page_missing(settings)
     uvicorn.Server(uvicorn_config(app, settings)).run(sockets=[sock])
     return 0

@@ -5,11 +5,13 @@
 // solid, switches to the learned set and back, and loads a second file through the page's
 // file input. Fails on any console error of the page.
 import { spawn } from "node:child_process";
-import { existsSync, mkdtempSync, readFileSync, rmSync } from "node:fs";
+import { mkdtempSync, readFileSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
-import { chromium } from "playwright-core";
-import { CHROMIUM, FLAGS, ROOT, TOKEN, check, failures, freePort, step, waitFor, watchErrors } from "./lib.mjs";
+import {
+  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, passed, requireBrowser,
+  restClient, serverUp, step, waitFor, watchErrors,
+} from "./lib.mjs";
 
 const BEHAVIOUR = "wall_following_left";
 const LEARNED = "wf_e2e.json";
@@ -38,10 +40,7 @@ function learnedNetwork() {
 }
 
 async function main() {
-  if (!existsSync(CHROMIUM)) {
-    console.log(`FAIL no browser at ${CHROMIUM}: run 'make browser' (apt-get install chromium)`);
-    process.exit(1);
-  }
+  requireBrowser();
   const port = await freePort();
   const base = `http://127.0.0.1:${port}`;
   const maps = mkdtempSync(join(tmpdir(), "nfnav-e2e-maps-"));
@@ -51,25 +50,12 @@ async function main() {
     ["serve", "--port", String(port), "--token", TOKEN, "--speed", "4", "--maps-dir", maps, "--no-3d"],
     { cwd: ROOT, stdio: ["ignore", "pipe", "inherit"] },
   );
-  const api = async (method, path, body) => {
-    const r = await fetch(base + path, {
-      method,
-      headers: { Authorization: `Bearer ${TOKEN}`, "Content-Type": "application/json", "X-Nfnav-Client": "e2e-script" },
-      body: body === undefined ? undefined : JSON.stringify(body),
-    });
-    return { status: r.status, body: await r.json() };
-  };
+  const api = restClient(base);
   const behaviour = async () => (await api("GET", `/api/behaviours/${BEHAVIOUR}`)).body;
   let context;
   const errors = [];
   try {
-    await waitFor("the server", async () => {
-      try {
-        return (await fetch(`${base}/api/session`)).ok;
-      } catch {
-        return false;
-      }
-    }, 60000);
+    await serverUp(base, 60000);
 
     await step("load a learned network through the API", async () => {
       const r = await api("POST", `/api/behaviours/${BEHAVIOUR}/sets?file=${LEARNED}`, learnedNetwork());
@@ -78,12 +64,7 @@ async function main() {
       check(r.body.sets.map((s) => s.name).join() === `hand-tuned,${LEARNED}`, "the sets are not hand-tuned and the file");
     });
 
-    context = await chromium.launchPersistentContext(profile, {
-      executablePath: CHROMIUM,
-      headless: true,
-      args: FLAGS,
-      viewport: { width: 1400, height: 1000 },
-    });
+    context = await launchBrowser(profile, 1000);
     const op = await context.newPage();
     watchErrors(op, "operator", errors);
 
@@ -146,12 +127,10 @@ async function main() {
       await op.locator("#beh-active", { hasText: "drives on: hand-tuned" }).waitFor({ timeout: 15000 });
     });
 
-    check(errors.length === 0, `console errors:\n${errors.join("\n")}`);
     console.log(`screenshot: ${SCREENSHOT}`);
-    console.log("e2e learned: all steps passed");
+    passed("learned", errors);
   } catch (err) {
-    if (failures.count === 0) console.log(`FAIL ${err.message}`);
-    failures.count++;
+    failedWith(err);
   } finally {
     await context?.close();
     server.kill("SIGTERM");

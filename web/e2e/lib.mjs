@@ -1,6 +1,8 @@
 // Shared pieces of the end-to-end scripts: the browser, waiting, steps and checks.
+import { existsSync } from "node:fs";
 import { createServer } from "node:net";
 import { resolve } from "node:path";
+import { chromium } from "playwright-core";
 
 export const ROOT = resolve(import.meta.dirname, "..", "..");
 export const CHROMIUM = process.env.NFNAV_CHROMIUM ?? "/usr/bin/chromium";
@@ -81,4 +83,62 @@ export function watchErrors(page, who, errors) {
     if (m.type() === "error") errors.push(`${who}: ${m.text()}`);
   });
   page.on("pageerror", (e) => errors.push(`${who}: ${e.message}`));
+}
+
+// Debian's Chromium, or a clear failure saying how to install it (exit status 1).
+export function requireBrowser() {
+  if (!existsSync(CHROMIUM)) {
+    console.log(`FAIL no browser at ${CHROMIUM}: run 'make browser' (apt-get install chromium)`);
+    process.exit(1);
+  }
+}
+
+// The browser with a profile of its own, headless, 1400 px wide and `height` tall.
+export function launchBrowser(profile, height = 860) {
+  return chromium.launchPersistentContext(profile, {
+    executablePath: CHROMIUM,
+    headless: true,
+    args: FLAGS,
+    viewport: { width: 1400, height },
+  });
+}
+
+// REST as a script calls it (the token, a client id): `call(method, path, body)` answers
+// `{ status, body }`, the body parsed from JSON.
+export function restClient(base) {
+  return async (method, path, body) => {
+    const r = await fetch(base + path, {
+      method,
+      headers: { Authorization: `Bearer ${TOKEN}`, "Content-Type": "application/json", "X-Nfnav-Client": "e2e-script" },
+      body: body === undefined ? undefined : JSON.stringify(body),
+    });
+    return { status: r.status, body: await r.json() };
+  };
+}
+
+// The end of a script's steps: no console errors, then its verdict line.
+export function passed(name, errors) {
+  check(errors.length === 0, `console errors:\n${errors.join("\n")}`);
+  console.log(`e2e${name ? ` ${name}` : ""}: all steps passed`);
+}
+
+// A step that threw: counted once, its message shown unless a check already said why.
+export function failedWith(err) {
+  if (failures.count === 0) console.log(`FAIL ${err.message}`);
+  failures.count++;
+}
+
+// Until the console at `base` answers (GET /api/session).
+export function serverUp(base, timeoutMs = 15000) {
+  return waitFor(
+    "the server",
+    async () => {
+      try {
+        return (await fetch(`${base}/api/session`)).ok;
+      } catch {
+        return false;
+      }
+    },
+    timeoutMs,
+  );
 }

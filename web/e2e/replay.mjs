@@ -6,10 +6,9 @@ import { spawn, spawnSync } from "node:child_process";
 import { existsSync, mkdtempSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
-import { chromium } from "playwright-core";
 import {
-  CHROMIUM, FLAGS, ROOT, TOKEN, check, failures, freePort, lineStartingWith, sleep, step,
-  waitFor, watchErrors,
+  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, lineStartingWith, passed,
+  requireBrowser, restClient, sleep, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
 const NFNAV = join(ROOT, ".venv", "bin", "nfnav");
@@ -26,10 +25,7 @@ function record(file, ...flags) {
 }
 
 async function main() {
-  if (!existsSync(CHROMIUM)) {
-    console.log(`FAIL no browser at ${CHROMIUM}: run 'make browser' (apt-get install chromium)`);
-    process.exit(1);
-  }
+  requireBrowser();
   const port = await freePort();
   const base = `http://127.0.0.1:${port}`;
   const dir = mkdtempSync(join(tmpdir(), "nfnav-e2e-replay-"));
@@ -39,14 +35,8 @@ async function main() {
   let server;
   let context;
   const errors = [];
-  const api = async (method, path, body) => {
-    const r = await fetch(base + path, {
-      method,
-      headers: { Authorization: `Bearer ${TOKEN}`, "Content-Type": "application/json", "X-Nfnav-Client": "e2e-script" },
-      body: body === undefined ? undefined : JSON.stringify(body),
-    });
-    return r.json();
-  };
+  const rest = restClient(base);
+  const api = async (method, path, body) => (await rest(method, path, body)).body;
   const replay = () => api("GET", "/api/replay");
   const state = () => api("GET", "/api/state");
   try {
@@ -59,12 +49,7 @@ async function main() {
       stdio: ["ignore", "pipe", "inherit"],
     });
     await lineStartingWith(server, "nfnav console:", 60000);
-    context = await chromium.launchPersistentContext(profile, {
-      executablePath: CHROMIUM,
-      headless: true,
-      args: FLAGS,
-      viewport: { width: 1400, height: 900 },
-    });
+    context = await launchBrowser(profile, 900);
     const op = await context.newPage();
     watchErrors(op, "operator", errors);
     const canvas = op.locator("#map-canvas");
@@ -157,11 +142,9 @@ async function main() {
 
     await op.screenshot({ path: SCREENSHOT });
     console.log(`screenshot: ${SCREENSHOT}`);
-    check(errors.length === 0, `console errors:\n${errors.join("\n")}`);
-    console.log("e2e replay: all steps passed");
+    passed("replay", errors);
   } catch (err) {
-    if (failures.count === 0) console.log(`FAIL ${err.message}`);
-    failures.count++;
+    failedWith(err);
   } finally {
     await context?.close();
     server?.kill("SIGTERM");

@@ -4,16 +4,16 @@ import { spawn } from "node:child_process";
 import { mkdtempSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
-import { chromium } from "playwright-core";
 import {
-  CHROMIUM, FLAGS, ROOT, TOKEN, check, failures, freePort, lineStartingWith, sleep, step,
-  waitFor, watchErrors,
+  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, lineStartingWith, passed,
+  requireBrowser, sleep, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
 const NFNAV = join(ROOT, ".venv", "bin", "nfnav");
 const SCREENSHOT = process.env.NFNAV_ROBOT_SCREENSHOT ?? "/tmp/nfnav-console-robot.png";
 
 async function main() {
+  requireBrowser();
   const port = await freePort();
   const base = `http://127.0.0.1:${port}`;
   const profile = mkdtempSync(join(tmpdir(), "nfnav-e2e-robot-profile-"));
@@ -36,12 +36,7 @@ async function main() {
       { cwd: ROOT, stdio: ["ignore", "pipe", "inherit"] },
     );
     await lineStartingWith(server, "nfnav console:");
-    context = await chromium.launchPersistentContext(profile, {
-      executablePath: CHROMIUM,
-      headless: true,
-      args: FLAGS,
-      viewport: { width: 1400, height: 860 },
-    });
+    context = await launchBrowser(profile);
     const op = await context.newPage();
     watchErrors(op, "operator", errors);
 
@@ -102,11 +97,9 @@ async function main() {
 
     await op.screenshot({ path: SCREENSHOT });
     console.log(`screenshot: ${SCREENSHOT}`);
-    check(errors.length === 0, `console errors:\n${errors.join("\n")}`);
-    console.log("e2e robot: all steps passed");
+    passed("robot", errors);
   } catch (err) {
-    if (failures.count === 0) console.log(`FAIL ${err.message}`);
-    failures.count++;
+    failedWith(err);
   } finally {
     await context?.close();
     server?.kill("SIGTERM");

@@ -1,22 +1,19 @@
 // End-to-end: the console in Debian's Chromium, driven as a user would (playwright-core).
 // Starts `nfnav serve` on a free port; fails on any console error of either page.
 import { spawn } from "node:child_process";
-import { mkdtempSync, existsSync, readFileSync, rmSync } from "node:fs";
+import { mkdtempSync, readFileSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
-import { chromium } from "playwright-core";
 import {
-  CHROMIUM, FLAGS, ROOT, TOKEN, check, failures, freePort, sleep, step, waitFor, watchErrors,
+  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, passed, requireBrowser,
+  restClient, serverUp, sleep, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
 const SCREENSHOT = process.env.NFNAV_SCREENSHOT ?? "/tmp/nfnav-console.png";
 const PLAN_SCREENSHOT = process.env.NFNAV_PLAN_SCREENSHOT ?? "/tmp/nfnav-console-plan.png";
 
 async function main() {
-  if (!existsSync(CHROMIUM)) {
-    console.log(`FAIL no browser at ${CHROMIUM}: run 'make browser' (apt-get install chromium)`);
-    process.exit(1);
-  }
+  requireBrowser();
   const port = await freePort();
   const base = `http://127.0.0.1:${port}`;
   const maps = mkdtempSync(join(tmpdir(), "nfnav-e2e-maps-"));
@@ -31,31 +28,14 @@ async function main() {
     ],
     { cwd: ROOT, stdio: ["ignore", "pipe", "inherit"] },
   );
-  const api = async (method, path, body) => {
-    const r = await fetch(base + path, {
-      method,
-      headers: { Authorization: `Bearer ${TOKEN}`, "Content-Type": "application/json", "X-Nfnav-Client": "e2e-script" },
-      body: body === undefined ? undefined : JSON.stringify(body),
-    });
-    return r.json();
-  };
+  const rest = restClient(base);
+  const api = async (method, path, body) => (await rest(method, path, body)).body;
   const state = () => api("GET", "/api/state");
   let context;
   const errors = [];
   try {
-    await waitFor("the server", async () => {
-      try {
-        return (await fetch(`${base}/api/session`)).ok;
-      } catch {
-        return false;
-      }
-    });
-    context = await chromium.launchPersistentContext(profile, {
-      executablePath: CHROMIUM,
-      headless: true,
-      args: FLAGS,
-      viewport: { width: 1400, height: 860 },
-    });
+    await serverUp(base);
+    context = await launchBrowser(profile);
     const watch = (page, who) => watchErrors(page, who, errors);
     const op = await context.newPage();
     watch(op, "operator");
@@ -267,12 +247,10 @@ async function main() {
 
     await op.screenshot({ path: SCREENSHOT });
     console.log(`screenshot: ${SCREENSHOT}`);
-    check(errors.length === 0, `console errors:\n${errors.join("\n")}`);
     check(tokenUrls.length === 0, `requests with the token in their URL:\n${tokenUrls.join("\n")}`);
-    console.log("e2e: all steps passed");
+    passed("", errors);
   } catch (err) {
-    if (failures.count === 0) console.log(`FAIL ${err.message}`);
-    failures.count++;
+    failedWith(err);
   } finally {
     await context?.close();
     server.kill("SIGTERM");
