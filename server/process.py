@@ -12,7 +12,9 @@
   costmaps the planner allocates and frees every plan come from the heap, which fragments:
   a 50-viewer soak grew 12 MB in 280 s with the sliding threshold and 6.6 MB in 220 s with
   it fixed at 128 KiB (``python -m server.soak``-style probe, 2026-12-18). Elsewhere than
-  glibc this is skipped.
+  glibc this is skipped;
+- the garbage collector (:func:`core.realtime.freeze_setup`): what was set up so far is
+  frozen, so a full collection no longer walks it with the interpreter lock held.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import logging
 import platform
 import sys
 
+from core.realtime import freeze_setup
 from server.settings import Settings
 
 __all__ = ["set_mmap_threshold", "tune_process"]
@@ -46,3 +49,4 @@ def tune_process(settings: Settings) -> None:
     size = settings.malloc_mmap_threshold_bytes
     if size is not None and not set_mmap_threshold(size):
         _log.debug("the mmap threshold could not be set (not glibc)")
+    freeze_setup()

@@ -376,6 +376,7 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
     from core.drivers.backend import P3ATRobot
     from core.drivers.errors import DriverError
     from core.plan.factory import make_controller
+    from core.realtime import freeze_setup
     from core.robot_loop import make_hub_localisation, run_on_robot
     from core.robots import load_robot
     from core.types import Pose2D
@@ -406,6 +407,7 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
     _apply_overrides(nav, overrides)
     nav.reset(world_map)
     start_pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
+    freeze_setup()  # no full collection stalls the driver's reader past its SIP watchdog
     try:
         robot = P3ATRobot.connect(args.port, hub_url=args.hub)
     except (DriverError, OSError) as exc:

@@ -18,7 +18,7 @@ import pytest
 from core.drivers.arcos import Command as Arcos
 from core.drivers.arcos import encode_command
 from core.drivers.backend import P3ATRobot
-from core.drivers.emulator import DeviceServer, DeviceState, P3ATDevice
+from core.drivers.emulator import DeviceServer, DeviceState, EmulatorConfig, P3ATDevice
 from core.drivers.errors import HandshakeError, NotConnectedError, TransportError
 from core.drivers.p3at import P3ATClient
 from core.drivers.p3at_types import LinkState, P3ATConfig
@@ -200,7 +200,9 @@ def _latencies(
         def arrived(v: int = speed_mm_s) -> bool:
             return any(c.number == Arcos.VEL and c.arg == v for _, c in srv.device.received)
 
-        wait_for(arrived, 0.5, step_s=0.0005)
+        # The product's margin for one command is the robot's watchdog (2 s: later, it has
+        # stopped); the latency itself is checked by the percentiles below.
+        wait_for(arrived, EmulatorConfig().watchdog_s, step_s=0.0005)
         at = next(
             t for t, c in srv.device.received if c.number == Arcos.VEL and c.arg == speed_mm_s
         )
