@@ -26,14 +26,18 @@ from __future__ import annotations
 import logging
 import threading
 from dataclasses import replace
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import msgspec
-import numpy as np
 
 from core.record import channels as ch
-from core.record.encode import FrameEncoder, Message, event_messages, map_message
+from core.record.encode import (
+    FrameEncoder,
+    Message,
+    event_messages,
+    json_enc_hook,
+    map_message,
+)
 from core.record.events import EventDetector
 from core.record.frame import GridView, RecordFrame
 
@@ -56,16 +60,6 @@ _SCENE_TOPICS = frozenset({ch.MAP, ch.GRID, ch.PLAN})
 
 class LiveFoxgloveError(RuntimeError):
     """The live server cannot start (the port is taken ...); the message says what to do."""
-
-
-def _enc_hook(obj: object) -> object:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise NotImplementedError(f"cannot send a {type(obj).__name__} to Foxglove")
 
 
 def _listener(resend: threading.Event) -> ServerListener:
@@ -93,7 +87,7 @@ class LiveFoxglove:
         self._channels: dict[str, foxglove.Channel] = ch.open_channels(
             self._context, metadata=ch.sensor_metadata(robot)
         )
-        self._json = msgspec.json.Encoder(enc_hook=_enc_hook)
+        self._json = msgspec.json.Encoder(enc_hook=json_enc_hook)
         self._encoder = FrameEncoder(robot)
         self._events = EventDetector()
         self._map: Map | None = None

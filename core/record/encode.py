@@ -18,6 +18,7 @@ import base64
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -38,11 +39,25 @@ __all__ = [
     "FrameEncoder",
     "Message",
     "event_messages",
+    "json_enc_hook",
     "map_message",
     "quantise_grid",
     "si_explain",
     "stamp",
 ]
+
+
+def json_enc_hook(obj: object) -> object:
+    """What JSON cannot hold as it is, made plain (numpy scalars and arrays, paths): the
+    ``enc_hook`` of the recording's and the live Foxglove server's msgspec encoders."""
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise NotImplementedError(f"cannot encode a {type(obj).__name__} as JSON")
+
 
 #: (topic, log time in ns, message)
 Message = tuple[str, int, dict[str, Any]]

@@ -34,6 +34,7 @@ from core.record.encode import (
     FrameEncoder,
     Message,
     event_messages,
+    json_enc_hook,
     map_message,
 )
 from core.record.errors import RecordingError
@@ -100,18 +101,8 @@ class RecorderStats:
         return float(np.percentile(self.write_us, q)) if self.write_us else 0.0
 
 
-def _enc_hook(obj: object) -> object:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise NotImplementedError(f"cannot record a {type(obj).__name__}")
-
-
 def _json_text(value: object) -> str:
-    return json.dumps(value, default=_enc_hook, allow_nan=False)
+    return json.dumps(value, default=json_enc_hook, allow_nan=False)
 
 
 def _safe(value: object) -> object:
@@ -175,7 +166,7 @@ class Recorder:
         self._channels: dict[str, foxglove.Channel] = ch.open_channels(
             self._context, metadata=ch.sensor_metadata(robot)
         )
-        self._json = msgspec.json.Encoder(enc_hook=_enc_hook)
+        self._json = msgspec.json.Encoder(enc_hook=json_enc_hook)
         self._encoder = FrameEncoder(robot, self.params.encode)
         self._events = EventDetector()
         self._closed = False
