@@ -15,8 +15,9 @@ Frames and units
   :mod:`core.loc.ecompass`: ``accel_mps2`` is gravity minus linear acceleration (+g on z when
   flat and at rest), ``gyro_radps`` the body rates (p, q, r): a counter-clockwise turn seen from
   above is a negative r, ``mag_ut`` the Earth field B (cos δ, 0, sin δ) in NED rotated into the
-  body, plus the hard-iron offset (the reading is raw: remove the calibrated offset before the
-  e-compass). The robot is planar: roll = pitch = 0 and NED yaw = π/2 - heading - declination.
+  body, distorted by the soft iron S and offset by the hard iron V: m = S B + V + noise (the
+  reading is raw: correct it before the e-compass; S is the identity unless planted). The
+  robot is planar: roll = pitch = 0 and NED yaw = π/2 - heading - declination.
   Linear acceleration is the finite difference of the true world velocity between samples.
 * RSSI (dBm): P0_i - 10 γ_i log10(max(d, d_min)) + N(0, σ_i²) per access point of the map
   (thesis eq 4.15), minus ``wall_attenuation_db`` for every obstacle the straight line from the
@@ -100,9 +101,16 @@ class ImuParams:
     dip_rad: float = math.radians(-1.0)
     declination_rad: float = 0.0
     gravity_mps2: float = 9.80665
+    # The soft-iron distortion S (row major, body FRD): the reading is S B + V + noise.
+    soft_iron: tuple[Vec3, Vec3, Vec3] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
     def __post_init__(self) -> None:
         _check_rate(self.rate_hz, "imu")
+        s = self.soft_iron
+        if len(s) != 3 or any(len(row) != 3 for row in s):
+            raise ValueError(f"imu: soft_iron must be a 3x3 matrix (three rows of 3), got {s!r}")
+        if not all(math.isfinite(x) for row in s for x in row):
+            raise ValueError("imu: soft_iron must hold finite numbers")
 
     @classmethod
     def noiseless(cls, rate_hz: float = 50.0) -> ImuParams:
@@ -131,6 +139,11 @@ class SensorParams:
     rssi: RssiParams = field(default_factory=RssiParams)
 
 
+def _tuples(value: Any) -> Any:
+    """JSON lists (nested too) as tuples, as the frozen parameters hold them."""
+    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
+
+
 def sensor_params_from_dict(data: Mapping[str, Any]) -> SensorParams:
     """Parameters from plain data (JSON): ``{"imu": {"rate_hz": 100}, ...}``; gaps default."""
     parts: dict[str, Any] = {}
@@ -145,7 +158,7 @@ def sensor_params_from_dict(data: Mapping[str, Any]) -> SensorParams:
         unknown = sorted(set(raw) - known)
         if unknown:
             raise ValueError(f"sensors.{name}: unknown field(s) {', '.join(unknown)}")
-        parts[name] = cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()})
+        parts[name] = cls(**{k: _tuples(v) for k, v in raw.items()})
     extra = sorted(set(data) - set(parts))
     if extra:
         raise ValueError(f"sensors: unknown section(s) {', '.join(extra)}")
@@ -320,6 +333,13 @@ class SensorSuite:
         )
         f_n, f_d = p.field_ut * math.cos(p.dip_rad), p.field_ut * math.sin(p.dip_rad)
         mag = (cy * f_n, -sy * f_n, f_d)
+        si = p.soft_iron
+        if si != ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)):
+            mag = (
+                si[0][0] * mag[0] + si[0][1] * mag[1] + si[0][2] * mag[2],
+                si[1][0] * mag[0] + si[1][1] * mag[1] + si[1][2] * mag[2],
+                si[2][0] * mag[0] + si[2][1] * mag[1] + si[2][2] * mag[2],
+            )
         gyro = (0.0, 0.0, -m.turn_rate_radps)
         rng = self._imu_rng
         noise = rng.standard_normal(9)
