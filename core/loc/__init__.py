@@ -7,7 +7,10 @@ Modules (each states its state layout, units and frames at the top):
   complementary filter;
 * ``adaptive_r``: fuzzy online tuning of a measurement covariance;
 * ``calibration``: magnetometer hard iron, accelerometer bias and scale;
+* ``mag_calibration``: magnetometer hard and soft iron (2D ellipse, 3D ellipsoid fits);
 * ``rssi``: log-distance model, its fit, the Cramér-Rao bound of an RSSI-only fix;
+* ``survey`` / ``coverage``: a WiFi survey's samples and per-AP fits (with a loss per wall),
+  the bound over a map's cells and where one more access point helps most;
 * ``position_model`` / ``position``: the thesis's 6-state model, plain numpy EKF equations,
   the EKF and UKF adapters on filterpy, RSSI gating, the static initialisation;
 * ``localiser``: ``FusionLocaliser.step(LocInput) -> Estimate``, one call per cycle;
