@@ -33,6 +33,7 @@ from core.loc.localiser import (
     LocaliserParams,
     LocInput,
 )
+from core.loc.mag_calibration import IDENTITY3, MagCorrection, Mat3, inverse_soft_iron
 from core.loc.params import load_localiser_params
 from core.maps.model import Map
 from core.nav.base import Navigator
@@ -153,7 +154,9 @@ class OnboardLocalisation:
     """Simulated sensors feeding a localiser: one :meth:`feed` per sensor poll.
 
     The magnetometer's hard-iron offset is removed with ``hard_iron_ut`` (a calibration made
-    beforehand, e.g. :func:`core.loc.calibration.fit_hard_iron`); wheel speeds are tick
+    beforehand, e.g. :func:`core.loc.calibration.fit_hard_iron`) and the soft iron corrected
+    with ``soft_iron`` (W of :mod:`core.loc.mag_calibration`: m_c = W (m - V); ``correction``
+    holds both and may be replaced between feeds); wheel speeds are tick
     differences over the time between two encoder readings. With ``track_m`` and a start
     pose (``odometry``) the same wheel speeds are also dead-reckoned alone, the odometry the
     estimate is compared with: forward = the wheels' mean, turn rate = their difference
@@ -168,10 +171,11 @@ class OnboardLocalisation:
         period_s: float | None = None,
         track_m: float | None = None,
         odometry: Pose2D | None = None,
+        soft_iron: Mat3 = IDENTITY3,
     ) -> None:
         self.sensors = sensors
         self.localiser = localiser
-        self.hard_iron_ut = hard_iron_ut
+        self.correction = MagCorrection(hard_iron_ut, soft_iron)
         self.track_m = track_m
         #: The wheels' dead reckoning (world frame), when ``track_m`` and a start are given.
         self.odometry = odometry if track_m else None
@@ -193,11 +197,10 @@ class OnboardLocalisation:
             return self.estimate
         imu = None
         if frame.imu is not None:
-            m, v = frame.imu.mag_ut, self.hard_iron_ut
             imu = ImuSample(
                 frame.imu.accel_mps2,
                 frame.imu.gyro_radps,
-                (m[0] - v[0], m[1] - v[1], m[2] - v[2]),
+                self.correction.apply(frame.imu.mag_ut),
             )
         encoders = None
         if frame.encoders is not None:
@@ -236,10 +239,12 @@ def make_onboard_localisation(
     rng: np.random.Generator,
     sensor_params: SensorParams | None = None,
     localiser_params: LocaliserParams | None = None,
+    correction: MagCorrection | None = None,
 ) -> OnboardLocalisation:
     """The default rig: the thesis phone's sensors and the fusion localiser
     (:data:`ONBOARD_LOCALISER_PARAMS` unless given) started at the (known) start pose, with the
-    map's access points and the sensors' own hard iron as the calibration."""
+    map's access points and, unless ``correction`` is given, the sensors' own hard iron and
+    the inverse of their soft iron as the calibration."""
     sp = sensor_params or SensorParams()
     lp = replace(
         localiser_params or load_localiser_params(ONBOARD_LOCALISER_PARAMS),
@@ -249,8 +254,15 @@ def make_onboard_localisation(
     )
     sensors = world_map_sensors(world_map, robot, sp, rng)
     localiser = FusionLocaliser(lp, world_map.access_points)
+    if correction is None:
+        correction = MagCorrection(sp.imu.hard_iron_ut, inverse_soft_iron(sp.imu.soft_iron))
     return OnboardLocalisation(
-        sensors, localiser, hard_iron_ut=sp.imu.hard_iron_ut, track_m=robot.track_m, odometry=start
+        sensors,
+        localiser,
+        hard_iron_ut=correction.hard_iron_ut,
+        track_m=robot.track_m,
+        odometry=start,
+        soft_iron=correction.soft_iron,
     )
 
 

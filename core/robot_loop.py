@@ -37,6 +37,7 @@ from core.loc.localiser import (
     LocaliserParams,
     LocInput,
 )
+from core.loc.mag_calibration import IDENTITY3, MagCorrection, Mat3
 from core.loc.params import load_localiser_params
 from core.loop import ONBOARD_LOCALISER_PARAMS, Cycle, Decider
 from core.maps.model import AccessPoint
@@ -108,12 +109,19 @@ class HubLocalisation:
     the newest wheel speeds ride with the batch's last sample, and an RSSI reading is
     used once (when its arrival time is newer than the last one fed). Readings without
     IMU samples still step the localiser on the encoders, over the SIP-clock time.
-    ``hard_iron_ut`` is removed from the magnetometer (body FRD, µT).
+    ``hard_iron_ut`` is removed from the magnetometer (body FRD, µT) and the soft iron
+    corrected with ``soft_iron`` (m_c = W (m - V), :mod:`core.loc.mag_calibration`);
+    ``correction`` holds both and may be replaced between feeds.
     """
 
-    def __init__(self, localiser: Localiser, hard_iron_ut: tuple[float, float, float]) -> None:
+    def __init__(
+        self,
+        localiser: Localiser,
+        hard_iron_ut: tuple[float, float, float],
+        soft_iron: Mat3 = IDENTITY3,
+    ) -> None:
         self.localiser = localiser
-        self.hard_iron_ut = hard_iron_ut
+        self.correction = MagCorrection(hard_iron_ut, soft_iron)
         self.estimate: Estimate | None = None
         self._last_imu_s: float | None = None
         self._last_sip_s: float | None = None
@@ -137,15 +145,14 @@ class HubLocalisation:
         if not samples:
             self.estimate = self.localiser.step(LocInput(sip_dt, None, encoders, rssi))
             return self.estimate
-        hx, hy, hz = self.hard_iron_ut
+        correct = self.correction.apply
         last = len(samples) - 1
         for i, timed in enumerate(samples):
             t = timed.hub_time_s
             dt = 0.0 if self._last_imu_s is None else max(0.0, t - self._last_imu_s)
             self._last_imu_s = t
             s = timed.sample
-            m = s.mag_ut
-            imu = ImuSample(s.accel_mps2, s.gyro_radps, (m[0] - hx, m[1] - hy, m[2] - hz))
+            imu = ImuSample(s.accel_mps2, s.gyro_radps, correct(s.mag_ut))
             self.estimate = self.localiser.step(
                 LocInput(dt, imu, encoders if i == last else None, rssi if i == last else ())
             )
@@ -157,11 +164,12 @@ def make_hub_localisation(
     access_points: Sequence[AccessPoint],
     params: LocaliserParams | None = None,
     hard_iron_ut: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    soft_iron: Mat3 = IDENTITY3,
 ) -> HubLocalisation:
     """The fusion localiser (:data:`core.loop.ONBOARD_LOCALISER_PARAMS` unless given)
     started at ``start`` with the map's access points."""
     lp = replace(params or load_localiser_params(ONBOARD_LOCALISER_PARAMS), initial_pose=start)
-    return HubLocalisation(FusionLocaliser(lp, tuple(access_points)), hard_iron_ut)
+    return HubLocalisation(FusionLocaliser(lp, tuple(access_points)), hard_iron_ut, soft_iron)
 
 
 class RobotLoop:

@@ -42,6 +42,7 @@ from core.robots import load_robot, robot_names
 from server.api.responses import errors, install_error_handlers
 from server.api.routes import (
     behaviours,
+    calibration,
     lease,
     maps,
     mode,
@@ -49,7 +50,9 @@ from server.api.routes import (
     record,
     replay,
     run,
+    runs,
     state,
+    survey,
     tuning,
     world,
 )
@@ -160,6 +163,9 @@ def _add_routes(app: FastAPI) -> None:
         lease,
         record,
         replay,
+        runs,
+        calibration,
+        survey,
     ):
         app.include_router(module.router, responses=everywhere)
     app.include_router(ws_router)

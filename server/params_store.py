@@ -26,6 +26,7 @@ __all__ = [
     "ParamsSnapshot",
     "ParamsStore",
     "TermsMap",
+    "read_snapshot",
 ]
 
 TermsMap = dict[str, dict[str, dict[str, dict[str, Any]]]]
@@ -34,6 +35,7 @@ PARAMS_FILE = "params.json"
 """The file in the data folder that holds the latest parameter version."""
 _PARAMS_FORMAT = "nfnav-params"
 _PARAMS_FORMAT_VERSION = 1
+_ADVICE = "fix the file or delete it to start from the default parameters"
 
 
 class ParamsFileError(ValueError):
@@ -73,14 +75,12 @@ class ParamsSnapshot:
         }
 
     @staticmethod
-    def from_dict(data: object, source: str) -> ParamsSnapshot:
-        """Check the shape of a parsed file; raises :class:`ParamsFileError` naming the field."""
+    def from_dict(data: object, source: str, advice: str = _ADVICE) -> ParamsSnapshot:
+        """Check the shape of a parsed file; raises :class:`ParamsFileError` naming the field
+        and ending with ``advice``."""
 
         def bad(where: str, what: str) -> ParamsFileError:
-            return ParamsFileError(
-                f"{source}: {where}: {what}; fix the file or delete it to start from the "
-                "default parameters"
-            )
+            return ParamsFileError(f"{source}: {where}: {what}; {advice}")
 
         if not isinstance(data, dict):
             raise bad("(document)", f"must be a JSON object, got {type(data).__name__}")
@@ -135,6 +135,22 @@ def _is_terms_map(value: object) -> bool:
     )
 
 
+def read_snapshot(path: Path, advice: str = _ADVICE) -> ParamsSnapshot:
+    """A parameter file (the layout above) read and checked; :class:`ParamsFileError`
+    naming the file, the field and ending with ``advice`` otherwise."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParamsFileError(f"{path}: cannot read the parameters ({exc})") from exc
+    except UnicodeDecodeError:
+        raise ParamsFileError(f"{path}: not a text file; {advice}") from None
+    try:
+        data = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise ParamsFileError(f"{path}: not valid JSON ({exc}); {advice}") from None
+    return ParamsSnapshot.from_dict(data, str(path), advice)
+
+
 class ParamsStore:
     """The latest parameter version in ``<folder>/params.json`` (written atomically)."""
 
@@ -150,22 +166,7 @@ class ParamsStore:
         path = self.path
         if not path.exists():
             return None
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ParamsFileError(f"{path}: cannot read the saved parameters ({exc})") from exc
-        except UnicodeDecodeError:
-            raise ParamsFileError(
-                f"{path}: not a text file; delete it to start from the default parameters"
-            ) from None
-        try:
-            data = json.loads(text)
-        except (ValueError, RecursionError) as exc:
-            raise ParamsFileError(
-                f"{path}: not valid JSON ({exc}); fix the file or delete it to start from "
-                "the default parameters"
-            ) from None
-        return ParamsSnapshot.from_dict(data, str(path))
+        return read_snapshot(path)
 
     def save(self, snapshot: ParamsSnapshot) -> None:
         self.folder.mkdir(parents=True, exist_ok=True)

@@ -26,6 +26,12 @@ Log time. Each consumer keeps its own clock continuous: when the simulator's tim
 back (a reset, another map) the consumer's offset grows by the jump, so a file that spans
 two runs has increasing log times (the second run follows the first) and Foxglove's live
 plots never run backwards. A recording that starts at a fresh run starts at its time 0.
+
+Demonstrations. :meth:`RecordHub.mark_demo` marks, in the file being written, that from
+now on an operator demonstrates one of the behaviours (a ``demo`` event, as
+``nfnav run --demo-for`` writes: :meth:`core.record.Recorder.mark_demo`), until the next
+mark; ``end`` ends the stretch, and so does the end of the recording. ``nfnav train``
+learns from the marked stretches' cycles in which the navigator was overridden (teleop).
 """
 
 from __future__ import annotations
@@ -45,9 +51,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from core.record import Recorder, RecordFrame, RecordingError, RecordParams
+from core.nav.registry import BEHAVIOUR_NETWORKS
+from core.record import DEMO_END, DEMO_EVENT, Recorder, RecordFrame, RecordingError, RecordParams
 from core.record.encode import EncodeParams
 from core.record.frame import GridView
+from server.errors import InvalidInputError, NotAllowedError
 
 if TYPE_CHECKING:
     from core.maps.model import Map
@@ -55,6 +63,7 @@ if TYPE_CHECKING:
     from server.foxglove_live import LiveFoxglove
 
 __all__ = [
+    "DEMO_BEHAVIOURS",
     "RECORDING_NAME_MAX_CHARS",
     "RECORDING_NAME_PATTERN",
     "RecordHub",
@@ -70,6 +79,9 @@ RECORDING_NAME_MAX_CHARS = 100
 #: starting with '.' (no hidden files, no '..'), no folder separators.
 RECORDING_NAME_PATTERN = r"^[A-Za-z0-9_-][A-Za-z0-9._-]*$"
 _NAME_RE = re.compile(RECORDING_NAME_PATTERN)
+#: What a demonstration can be marked for (:meth:`RecordHub.mark_demo`): BBFH's behaviour
+#: networks, the ones ``nfnav train --behaviour`` fits.
+DEMO_BEHAVIOURS: tuple[str, ...] = BEHAVIOUR_NETWORKS
 _UNSAFE_RUN = re.compile(r"[^A-Za-z0-9._-]+")
 _SUFFIX = ".mcap"
 _DROP_WARNING_PERIOD_S = 10.0
@@ -323,6 +335,7 @@ class RecordHub:
         self._since_unix_s: float | None = None
         self._last_file: str | None = None
         self._error = ""
+        self._demo: tuple[str, str | None] | None = None  # (behaviour, who) demonstrated now
         self._dropped = 0  # frames of the current recording the writer never got
         self._dropped_live = 0
         self._last_drop_warning = -math.inf
@@ -434,6 +447,7 @@ class RecordHub:
             self._active = sink
             self._since_unix_s = time.time()
             self._error = ""
+            self._demo = None
             self._dropped = 0
             self._grid_copied_s = None  # the new file's first frame carries the grid
             self._queue.append(_Open(sink))
@@ -450,6 +464,7 @@ class RecordHub:
                 return done
             self._queue.append(_Close(self._generation, reason, who, done))
             self._active = None
+            self._demo = None
             self._wake()
         return done
 
@@ -465,6 +480,7 @@ class RecordHub:
                 _Close(self._generation, f"failed: {reason}", None, threading.Event())
             )
             self._active = None
+            self._demo = None
             self._wake()
         _log.warning("recording %s stopped: %s; the robot goes on without it", active.path, reason)
 
@@ -532,6 +548,36 @@ class RecordHub:
         with self._cv:
             self._queue.append(_Event(kind, detail, who, time_s, warning))  # in the next batch
 
+    @property
+    def demo_for(self) -> str | None:
+        """The behaviour being demonstrated in the recording (None: no demonstration)."""
+        demo = self._demo
+        return None if demo is None else demo[0]
+
+    def mark_demo(self, behaviour: str, who: str | None, time_s: float) -> None:
+        """Mark in the file being written that from ``time_s`` on ``who`` demonstrates
+        ``behaviour`` (one of :data:`DEMO_BEHAVIOURS`), until the next mark; ``end`` ends
+        the stretch. :class:`InvalidInputError` for another name, :class:`NotAllowedError`
+        when nothing is recorded or ``end`` comes without a demonstration."""
+        if behaviour != DEMO_END and behaviour not in DEMO_BEHAVIOURS:
+            raise InvalidInputError(
+                f"behaviour {behaviour!r}: choose one of {', '.join(DEMO_BEHAVIOURS)}, or "
+                f"{DEMO_END!r} to end the demonstration"
+            )
+        with self._cv:
+            if self._active is None:
+                raise NotAllowedError(
+                    "nothing is being recorded: a demonstration is marked in a recording; start "
+                    "one (POST /api/record/start), then mark the demonstration"
+                )
+            if behaviour == DEMO_END and self._demo is None:
+                raise NotAllowedError(
+                    "no demonstration is being marked: there is nothing to end (choose a "
+                    "behaviour to start one)"
+                )
+            self._demo = None if behaviour == DEMO_END else (behaviour, who)
+            self._queue.append(_Event(DEMO_EVENT, behaviour, who, time_s, False))
+
     def map_changed(self, world_map: Map, time_s: float) -> None:
         if self._active is None and self._live is None:
             return  # (the live server keeps the map for clients to come)
@@ -555,6 +601,8 @@ class RecordHub:
                 "elapsed_s": None if since is None else max(0.0, time.time() - since),
                 "error": self._error,
                 "last_file": self._last_file,
+                "demo_for": None if self._demo is None else self._demo[0],
+                "demo_by": None if self._demo is None else self._demo[1],
             }
 
     def costs(self) -> dict[str, float | None]:
@@ -693,6 +741,7 @@ class RecordHub:
         with self._cv:
             if self._active is file:
                 self._active = None
+                self._demo = None
             self._error = f"the recording {file.path.name} stopped: {reason}"
             if file.path.exists():
                 self._last_file = file.path.name

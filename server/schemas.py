@@ -7,7 +7,7 @@ of the web client are generated from these models' JSON schema (``server.tsgen``
 from __future__ import annotations
 
 import re
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, WithJsonSchema
 from pydantic_core import PydanticCustomError
@@ -17,6 +17,7 @@ from server.wire import ReplayMarkerOut, ReplayPathOut, ReplayState
 __all__ = [
     "DISPLAY_NAME_MAX_CHARS",
     "DISPLAY_NAME_PATTERN",
+    "PARAM_SET_NAME_PATTERN",
     "REPLAY_MAX_SPEED",
     "REPLAY_MIN_SPEED",
     "AccessPointIn",
@@ -26,16 +27,19 @@ __all__ = [
     "BehavioursOut",
     "ControllerIn",
     "ControllerOut",
+    "DemoIn",
     "ErrorOut",
     "FitOut",
     "GoalIn",
     "InputCurvesOut",
     "LeaseIn",
     "LeaseOut",
+    "LocaliserNoiseDefaultsOut",
     "LocaliserNoiseIn",
     "LocaliserNoiseOut",
     "MapList",
     "MapSummary",
+    "MembershipDefaultsOut",
     "MembershipIn",
     "MembershipOut",
     "ModeIn",
@@ -47,6 +51,8 @@ __all__ = [
     "Ok",
     "ParamsIn",
     "ParamsOut",
+    "ParamsSaveIn",
+    "ParamsSaveOut",
     "PlannerIn",
     "PlannerOut",
     "RecordOut",
@@ -326,6 +332,47 @@ class LocaliserNoiseIn(_Model):
     noises: dict[str, float | list[float]] = Field(default_factory=dict)
 
 
+class MembershipDefaultsOut(_Model):
+    """The hand-tuned terms shipped in the package (``core/nav/params``): network -> input
+    -> term label -> membership, what the tuning panel compares against and reverts to."""
+
+    type: Literal["membership_defaults"] = "membership_defaults"
+    terms: dict[str, dict[str, dict[str, TermSpec]]]
+
+
+class LocaliserNoiseDefaultsOut(_Model):
+    """The localiser's filter noises shipped in the package (the onboard rig's file)."""
+
+    type: Literal["localiser_noise_defaults"] = "localiser_noise_defaults"
+    noises: dict[str, float | list[float]]
+
+
+PARAM_SET_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"
+
+
+class ParamsSaveIn(_Model):
+    type: Literal["params_save"] = "params_save"
+    name: str = Field(
+        pattern=PARAM_SET_NAME_PATTERN,
+        description="the set's name: letters, digits, - and _ (up to 64); the file is NAME.json",
+        examples=["corridor-slow"],
+    )
+    overwrite: bool = Field(False, description="replace a set of that name already saved")
+
+
+class ParamsSaveOut(_Model):
+    """The current parameter set (format ``nfnav-params``, what ``--params FILE`` reads)."""
+
+    type: Literal["params_save"] = "params_save"
+    name: str
+    version: int
+    path: str | None = Field(
+        description="where it was written (<data_dir>/params/NAME.json); null without a data "
+        "folder: save `params` yourself (the console offers it as a download)"
+    )
+    params: dict[str, Any]
+
+
 class LeaseIn(_Model):
     type: Literal["lease"] = "lease"
     name: DisplayName = ""
@@ -383,6 +430,13 @@ class RecordOut(_Model):
     elapsed_s: float | None
     error: str = Field(description="why the last recording stopped early or did not start")
     last_file: str | None = Field(description="the last finished recording (to download)")
+    demo_for: str | None = Field(
+        description="the behaviour being demonstrated (POST /api/record/demo), null when none"
+    )
+    demo_by: str | None = Field(description="who marked the demonstration under way")
+    demo_behaviours: list[str] = Field(
+        description="what a demonstration can be marked for (the behaviour networks)"
+    )
     foxglove_url: str | None = Field(
         description="the live Foxglove WebSocket server (loopback only), null when off"
     )
@@ -394,6 +448,19 @@ class RecordOut(_Model):
         description="µs per frame on the writer thread (encoding, the file, Foxglove)"
     )
     writer_us_p99: float | None
+
+
+class DemoIn(_Model):
+    """A demonstration mark (``POST /api/record/demo``): from now on the operator drives a
+    demonstration for ``behaviour`` in the recording, until the next mark; ``end`` ends it."""
+
+    type: Literal["demo"] = "demo"
+    behaviour: str = Field(
+        max_length=64,
+        description="a behaviour network (goal_seeking, goal_seeking_fr, obstacle_avoidance, "
+        "wall_following_left, wall_following_right) or end",
+        examples=["wall_following_left", "end"],
+    )
 
 
 class RecordingSummary(_Model):

@@ -46,7 +46,7 @@ import tempfile
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, Concatenate, ParamSpec, TypeVar
@@ -63,19 +63,22 @@ from core.nav.registry import NETWORK_NAMES, controller_names
 from core.nav.sonar_grid import SonarGridUpdater
 from core.plan import PLANNER_MODES, PlannedNavigator, PlannerMode, make_controller, make_planned
 from core.plan.navigator import behaviour_lock, local_controller
-from core.record import LocaliserTap, RecordingError, frame_from_cycle
+from core.record import DEMO_END, LocaliserTap, RecordingError, frame_from_cycle
 from core.robots import RobotSpec
 from core.types import Command, Pose2D
 from server.backends import Backend, CycleLoop
 from server.backends.p3at import P3ATBackend
 from server.backends.sim import SimBackend
 from server.behaviour_sets import BehaviourSets, NetworkSet, load_flag_sets, package_networks
+from server.calibration import CalibrationWizard, sim_sensor_params
 from server.errors import InvalidInputError, NotAllowedError
 from server.grid_codec import GridFrame, quantise
 from server.lease import Lease
 from server.process import tune_process
 from server.recording import RecordHub, auto_file_name, file_name_for, recording_name_problem
 from server.settings import Settings
+from server.store import DataStore, RunTracker
+from server.survey import SurveyRecorder
 from server.telemetry import build_state
 from server.tuning import Tuning
 
@@ -169,6 +172,11 @@ class RobotSession:
         self.noise_spec = settings.noise
         self.params_version = 1
         self.tuning = Tuning(settings.data_dir)
+        #: Runs, parameter sets, calibrations, surveys (:mod:`server.store`; in memory
+        #: without a data folder) and the summary of the run under way.
+        self.datastore = DataStore(settings.data_dir)
+        self.tuning.history = self.datastore
+        self.runs = RunTracker(self, self.datastore, lambda: self.tuning.snapshot(self).to_dict())
         self.controller = settings.controller
         self.planner = settings.planner
         self.speed_factor = settings.speed_factor
@@ -225,8 +233,14 @@ class RobotSession:
         self._teleop_burst_by: str | None = None  # who drives the teleop burst under way
         self._link_state: object = None  # the robot link's state the last frame saw
         self._explain_cache: tuple[int, Navigator, Mapping[str, object]] | None = None
+        #: The magnetometer calibration wizard (:mod:`server.calibration`).
+        self.calibration = CalibrationWizard()
+        #: The WiFi survey (:mod:`server.survey`).
+        self.survey = SurveyRecorder(seed=settings.seed)
         # With a data folder, the parameters saved by the last run apply from the start.
         self.tuning.restore(self)
+        if settings.params_file is not None:  # serve --params FILE: on top of the saved ones
+            self.tuning.apply_file(self, settings.params_file)
         #: The networks each behaviour may drive on and the one it does: hand-tuned (as
         #: restored), or a file (--behaviour-params, ``learned`` when already read, or one
         #: loaded later); :mod:`server.behaviour_sets`.
@@ -250,6 +264,7 @@ class RobotSession:
                 self.tuning.localiser_params,
                 control_period_s=s.control_period_s,
                 hard_iron_ut=s.hard_iron_ut,
+                soft_iron=s.soft_iron,
             )
         return SimBackend(
             self.map,
@@ -263,6 +278,7 @@ class RobotSession:
             control_period_s=s.control_period_s,
             localiser=s.localiser,
             sensors=s.sensors,
+            sensor_params=sim_sensor_params(s),
         )
 
     @property
@@ -276,6 +292,11 @@ class RobotSession:
     @property
     def loop(self) -> CycleLoop:
         return self.backend.loop
+
+    @property
+    def last_run(self) -> dict[str, object] | None:
+        """The summary of the last run that ended (the state's ``last_run``), None before."""
+        return self.runs.last
 
     @property
     def hardware(self) -> bool:
@@ -292,6 +313,20 @@ class RobotSession:
         """A fresh loop (and localiser, where one runs) at the robot's pose."""
         self._overrun_grace = True
         self.backend.rewire(self.navigator, self._goal_xy(), self.tuning.localiser_params)
+
+    @contextlib.contextmanager
+    def between_cycles(self) -> Iterator[None]:
+        """Hold the session's lock as a REST handler does (:func:`_locked`: the control
+        thread lets a waiting caller in before its next cycle). Call it from a worker
+        thread, never on the event loop, which must not wait for a cycle to end."""
+        if threading.get_ident() == self._control_thread_id:
+            with self.lock:
+                yield
+            return
+        self._callers_waiting.set()
+        with self.lock:
+            self._callers_waiting.clear()
+            yield
 
     def touch(self) -> None:
         """Something visible changed: publish a new state (from any thread)."""
@@ -392,6 +427,7 @@ class RobotSession:
     @_locked
     def reset(self, *, who: str | None = None) -> None:
         self.mark("run", "reset", who)
+        self.runs.end("reset", "the run was reset")
         self._end_run_recording("the run was reset", who)
         self.run_state = "idle"
         self.mode = "stop"
@@ -407,6 +443,7 @@ class RobotSession:
     @_locked
     def stop(self, reason: str = "stopped by the operator", *, who: str | None = None) -> None:
         """Stop now: from any client, no lease needed. The next cycle sends stop."""
+        self.runs.end("stopped", reason)
         self.mode = "stop"
         self._teleop = Command.stop()
         self._teleop_burst_by = None
@@ -418,6 +455,7 @@ class RobotSession:
     @_locked
     def estop(self, *, who: str | None = None) -> None:
         """E-stop: the robot gets E_STOP at once (the simulator halts), the run pauses."""
+        self.runs.end("stopped", "emergency stop")
         self.mode = "stop"
         self._teleop = Command.stop()
         self._teleop_burst_by = None
@@ -569,9 +607,12 @@ class RobotSession:
                 f"({', '.join(BEHAVIOUR_LOCKS)})"
             )
         if mode == "stop":
+            self.runs.end("stopped", "stopped by the operator (mode stop)")
             self._halt("stopped by the operator (mode stop)")
         else:
             self._release()
+            if self.run_state == "running":
+                self.runs.begin()  # motion again after a stop: a new run
         if callable(lock):
             lock(mode.removeprefix("lock:") if mode.startswith("lock:") else None)
         before, self.mode = self.mode, mode
@@ -635,6 +676,7 @@ class RobotSession:
         """Switch to another map: a fresh run at its first start (a robot is taken to stand
         there: its odometry is re-anchored)."""
         self.mark("map", f"loaded {world_map.name}", who)
+        self.runs.end("map_changed", f"another map was loaded ({world_map.name})")
         self._end_run_recording(f"another map was loaded ({world_map.name})", who)
         self.map = with_obstacle_ids(world_map)
         self.map_version += 1
@@ -707,6 +749,12 @@ class RobotSession:
             "planner": self.planner,
             "sensors": s.sensors,
             "behaviour_params": {n: c.name for n, c in self.behaviour_sets.in_use().items()},
+            # The files of those sets (nfnav train inverts commands with the goal seeking used).
+            "behaviour_files": {
+                n: str(c.path.resolve())
+                for n, c in self.behaviour_sets.in_use().items()
+                if c.path is not None
+            },
             "noise": self.noise_spec,
             "seed": s.seed,
             "localiser": self.backend.has_localiser,
@@ -779,20 +827,30 @@ class RobotSession:
                 "nothing is being recorded: start a recording with POST /api/record/start"
             )
         why = reason or f"stopped by {who or 'the operator'}"
+        if hub.demo_for is not None:  # the demonstration ends with its recording
+            hub.mark_demo(DEMO_END, who, self.backend.time_s)
         self.mark("record", f"stopped: {why}", who)
         done = hub.stop_file(why, who)
         self.touch()
         return done
 
+    @_locked
+    def mark_demo(self, behaviour: str, *, who: str | None = None) -> None:
+        """Mark in the recording that from now on ``who`` demonstrates ``behaviour`` (``end``
+        ends it): a ``demo`` event (:meth:`RecordHub.mark_demo` says what it refuses)."""
+        self.recording.mark_demo(behaviour, who, self.backend.time_s)
+        self.touch()
+
     def _begin_run_recording(self, who: str | None) -> None:
-        """With ``record_runs``: a run begins, record it (unless something is recorded)."""
-        if not self.settings.record_runs or self.recording.recording:
-            return
-        try:
-            self.start_recording(who=who, auto=True)
-        except (NotAllowedError, InvalidInputError) as exc:
-            _log.warning("recording the run failed: %s; the run goes on without it", exc)
-            self.recording.note_error(f"recording the run failed: {exc}")
+        """With ``record_runs``: a run begins, record it (unless something is recorded);
+        and its summary begins (unless a run is under way: a resume)."""
+        if self.settings.record_runs and not self.recording.recording:
+            try:
+                self.start_recording(who=who, auto=True)
+            except (NotAllowedError, InvalidInputError) as exc:
+                _log.warning("recording the run failed: %s; the run goes on without it", exc)
+                self.recording.note_error(f"recording the run failed: {exc}")
+        self.runs.begin()
 
     def _end_run_recording(self, reason: str, who: str | None) -> None:
         """A run ended: end its recording (one that ``record_runs`` began)."""
@@ -808,6 +866,9 @@ class RobotSession:
 
     # -- the loop -------------------------------------------------------------------------
     def _override(self) -> Command | None:
+        turning = self.calibration.command(self)  # the wizard turning the robot
+        if turning is not None:
+            return turning
         if self.hardware and self.run_state != "running":
             return Command.stop()
         if self.mode == "auto" or self.mode.startswith("lock:"):
@@ -835,9 +896,12 @@ class RobotSession:
         t0 = time.perf_counter()
         cyc = self.loop.cycle(self._override())
         self.last_cycle = cyc
+        self.calibration.after_cycle(self)
+        self.survey.after_cycle(self)
         self.last_cycle_ms = (time.perf_counter() - t0) * 1000.0
         p = cyc.true_pose
         self.trajectory.append((self.backend.time_s, p.x_m, p.y_m, p.heading_rad))
+        self.runs.sample(self.backend.time_s, p)
         if capture:
             self._record_cycle(cyc, before)
         if cyc.goal_reached and self.mode == "auto" and self.run_state == "running":
@@ -845,6 +909,7 @@ class RobotSession:
             self.backend.come_to_rest(self._record)
             self.run_state = "finished"
             self.mark("run", "finished: goal reached", "navigator")
+            self.runs.end("reached", "goal reached")
             self._end_run_recording("the run finished: goal reached", "navigator")
         lost = self.backend.link_stop_reason()
         if lost is not None:
@@ -853,6 +918,7 @@ class RobotSession:
             self._teleop = Command.stop()
             self._teleop_burst_by = None
             self.stop_reason = lost
+            self.runs.end("link_lost", lost)
             if self.run_state == "running":
                 self.run_state = "paused"
             self.mark("link", f"the driver stopped the robot: {lost}", "driver", warning=True)
@@ -960,6 +1026,7 @@ class RobotSession:
 
     def _fault(self, reason: str) -> None:
         _log.warning("robot stopped: %s", reason)
+        self.runs.end("fault", reason)
         self.stop(reason)
         self.mark("fault", reason, "loop", warning=True)
         if self.run_state == "running":
@@ -1000,6 +1067,9 @@ class RobotSession:
             self._thread = None
         # After the loop: the last frames are queued; the writer closes the file.
         await asyncio.to_thread(self.recording.close)
+        with self.lock:
+            self.runs.end("shutdown", "the server stopped during the run")
+        await asyncio.to_thread(self.datastore.close)
         self.backend.close()
 
     def _control_thread(self) -> None:

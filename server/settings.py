@@ -11,7 +11,11 @@ Safety rules enforced here (a :class:`SettingsError` says what to change):
 
 Backends: ``sim`` (the default) or ``p3at``, which needs ``robot_url`` (a serial device or
 ``socket://host:port``) and may have ``hub_url`` (a sensor hub; its IMU and RSSI feed the
-localiser) with ``hard_iron_ut`` (the magnetometer's hard-iron offset, body FRD, µT).
+localiser) with ``hard_iron_ut`` (the magnetometer's hard-iron offset, body FRD, µT) and
+``soft_iron`` (the soft-iron correction W after it, m_c = W (m - V); the identity unless
+given). ``sim_mag_hard_iron_ut`` / ``sim_mag_soft_iron`` plant the simulator's magnetometer
+errors (unset: the simulator's defaults, no soft iron); the simulated localiser is corrected
+with those true values until a calibration is accepted (:mod:`server.calibration`).
 
 ``viser`` (off unless asked; ``nfnav serve`` asks) runs the 3D view on loopback at
 ``viser_port`` (8080, or the next free port; 0 for any free port).
@@ -30,6 +34,8 @@ on loopback (:mod:`server.foxglove_live`).
 ``behaviour_params`` (``--behaviour-params NAME=FILE``, repeatable; ``NFNAV_BEHAVIOUR_PARAMS``
 comma-separated) are network files BBFH uses in place of the hand-tuned ones from the start
 (:mod:`server.behaviour_sets`); a file that does not fit stops the start-up with its name.
+``params_file`` (``--params FILE``, ``NFNAV_PARAMS``) is a parameter set the console saved
+(``POST /api/params/save``) applied on top at the start (:meth:`server.tuning.Tuning.apply_file`).
 
 ``allowed_hosts``: the names a request's ``Host`` header may carry (any port), against DNS
 rebinding (docs/security.md). Unset, a loopback ``host`` allows the loopback names only
@@ -49,6 +55,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypedDict, cast, get_args
 
+from core.loc.mag_calibration import IDENTITY3, Mat3, parse_soft_iron
 from core.plan.navigator import PLANNER_MODES
 from core.sim.config import SensorSet
 
@@ -112,6 +119,9 @@ class Settings:
     robot_url: str | None = None
     hub_url: str | None = None
     hard_iron_ut: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    soft_iron: Mat3 = IDENTITY3
+    sim_mag_hard_iron_ut: tuple[float, float, float] | None = None
+    sim_mag_soft_iron: Mat3 | None = None
     token: str = ""
     token_generated: bool = False
     speed_factor: float | None = 1.0
@@ -144,7 +154,9 @@ class Settings:
     maps_dir: Path | None = None
     web_dir: Path | None = None
     # Where state that must survive a restart lives (the parameter versions of
-    # server.tuning); None keeps it in memory only. NFNAV_DATA_DIR.
+    # server.tuning, the store of server.store: nfnav.db); None keeps it in memory only.
+    # NFNAV_DATA_DIR. Unset here; `nfnav serve` defaults it to the per-user folder
+    # (server.store.default_data_dir).
     data_dir: Path | None = None
     extra: Mapping[str, str] = field(default_factory=dict)
     # Limits (docs/security.md): request bodies over max_upload_mb (MiB) get 413 before
@@ -175,6 +187,8 @@ class Settings:
     # the label is what start-up errors call them by (the flag or the variable).
     behaviour_params: tuple[tuple[str, Path], ...] = ()
     behaviour_params_label: str = "--behaviour-params"
+    # A parameter set file applied at the start (serve --params FILE; NFNAV_PARAMS).
+    params_file: Path | None = None
 
     @property
     def speed_label(self) -> str:
@@ -250,6 +264,7 @@ def load_settings(
             "a robot or hub port was given but the backend is sim: add --backend p3at"
         )
     hard_iron = parse_vector(_pick(flags, env, "hard_iron"), "hard_iron")
+    soft_iron, sim_mag_hard, sim_mag_soft = _magnetometer_settings(flags, env)
     token_raw = _pick(flags, env, "token")
     token = str(token_raw) if token_raw else ""
     generated = False
@@ -289,6 +304,9 @@ def load_settings(
         robot_url=robot_url,
         hub_url=hub_url,
         hard_iron_ut=hard_iron,
+        soft_iron=soft_iron,
+        sim_mag_hard_iron_ut=sim_mag_hard,
+        sim_mag_soft_iron=sim_mag_soft,
         token=token,
         token_generated=generated,
         speed_factor=speed,
@@ -306,7 +324,43 @@ def load_settings(
         maps_dir=Path(str(maps_dir_raw)) if maps_dir_raw else None,
         web_dir=Path(str(web_dir_raw)) if web_dir_raw else None,
         data_dir=Path(data_dir) if (data_dir := _text(_pick(flags, env, "data_dir"))) else None,
+        params_file=_params_file(_text(_pick(flags, env, "params"))),
     )
+
+
+def _params_file(text: str | None) -> Path | None:
+    """``params_file``: a file that exists (what it holds is checked when the session is built)."""
+    if not text:
+        return None
+    path = Path(text)
+    if not path.is_file():
+        raise SettingsError(
+            f"params {text}: no such file; give a parameter set the console saved "
+            "(POST /api/params/save writes <data_dir>/params/NAME.json)"
+        )
+    return path
+
+
+def _magnetometer_settings(
+    flags: Mapping[str, object], env: Mapping[str, str]
+) -> tuple[Mat3, tuple[float, float, float] | None, Mat3 | None]:
+    """``soft_iron`` (NFNAV_SOFT_IRON), ``mag_hard_iron`` and ``mag_soft_iron`` (the
+    simulator's planted errors: NFNAV_MAG_HARD_IRON, NFNAV_MAG_SOFT_IRON)."""
+    try:
+        soft = parse_soft_iron(_pick(flags, env, "soft_iron"), "soft_iron")
+        planted_soft_raw = _pick(flags, env, "mag_soft_iron")
+        planted_soft = (
+            None
+            if planted_soft_raw in (None, "")
+            else parse_soft_iron(planted_soft_raw, "mag_soft_iron")
+        )
+    except ValueError as exc:
+        raise SettingsError(str(exc)) from None
+    planted_hard_raw = _pick(flags, env, "mag_hard_iron")
+    planted_hard = None
+    if planted_hard_raw not in (None, ""):
+        planted_hard = parse_vector(planted_hard_raw, "mag_hard_iron")
+    return soft, planted_hard, planted_soft
 
 
 def _behaviour_params(

@@ -37,7 +37,11 @@ Layout (every key always present; unknown values are ``null``):
   ``bytes`` and ``messages`` written so far (updated about once a second),
   ``dropped_frames`` (frames the writer never got), ``since_unix_s`` and ``elapsed_s``
   (wall clock), ``error`` (why the last recording stopped early or could not start; empty
-  otherwise) and ``last_file`` (the last finished recording, for the download link);
+  otherwise), ``last_file`` (the last finished recording, for the download link) and
+  ``demo_for``, ``demo_by`` (the behaviour being demonstrated and who marked it, null when
+  none: ``POST /api/record/demo``);
+- ``last_run``: the summary of the last run that ended (:class:`server.store.RunRecord`:
+  result and reason, time, path length, collisions, escapes, a small series), null before;
 - ``replay``: null in a live session; in a console started by ``nfnav replay`` the
   playback (:mod:`server.replay`: files, time shown, span, playing, speed, the events as
   markers, a second recording's trajectory and pose).
@@ -124,6 +128,9 @@ class StateSource(Protocol):
 
     @property
     def recording(self) -> RecordHub: ...
+
+    @property
+    def last_run(self) -> Mapping[str, object] | None: ...
 
     def navigator_explain(self) -> Mapping[str, object]: ...
 
@@ -252,4 +259,6 @@ def build_state(session: StateSource) -> dict[str, object]:
     clean = finite_json(state)
     assert isinstance(clean, dict)
     clean["stamp_unix_s"] = session.stamp_unix_s  # the latency clock keeps its precision
+    # Built once when the run ended (finite, rounded): not walked again every state.
+    clean["last_run"] = session.last_run
     return clean

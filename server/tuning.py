@@ -30,6 +30,7 @@ data folder everything stays in memory, as before.
 from __future__ import annotations
 
 import copy
+import json
 import logging
 import math
 import tempfile
@@ -39,7 +40,14 @@ from dataclasses import fields, is_dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from core.fuzzy import FuzzyConfigError, network_from_dict, network_to_dict, save_network
+from core.atomic import write_atomic
+from core.fuzzy import (
+    FuzzyConfigError,
+    load_network,
+    network_from_dict,
+    network_to_dict,
+    save_network,
+)
 from core.fuzzy.network import TSNetwork
 from core.loc.errors import ConfigurationError
 from core.loc.localiser import LocaliserParams
@@ -50,6 +58,9 @@ from core.loc.params import (
 )
 from core.loop import ONBOARD_LOCALISER_PARAMS
 from core.nav.bbfh import BBFHNavigator
+from core.nav.behaviour_params import install_behaviour_networks
+from core.nav.params import load_bbfh_params
+from core.plan.navigator import local_controller
 from server.errors import InvalidInputError, NotAllowedError, SessionError
 from server.params_store import (
     PARAMS_FILE,
@@ -59,14 +70,18 @@ from server.params_store import (
     ParamsSnapshot,
     ParamsStore,
     TermsMap,
+    read_snapshot,
 )
 
 if TYPE_CHECKING:
     from server.session import RobotSession
+    from server.store import DataStore
 
 __all__ = [
     "NOISE_FIELDS",
     "PARAMS_FILE",
+    "PARAM_SETS_DIR",
+    "PARAM_SET_ADVICE",
     "ControllerParams",
     "ParamsFileError",
     "ParamsSaveError",
@@ -74,8 +89,12 @@ __all__ = [
     "ParamsStore",
     "TermsMap",
     "Tuning",
+    "apply_param_set",
     "apply_terms",
     "check_nav_scalars",
+    "default_noises",
+    "default_terms",
+    "edit_localiser",
     "live_networks",
     "nav_scalars",
     "noise_values",
@@ -84,6 +103,12 @@ __all__ = [
 
 _log = logging.getLogger(__name__)
 
+
+PARAM_SETS_DIR = "params"
+"""The folder of the data folder where ``POST /api/params/save`` writes parameter sets."""
+PARAM_SET_ADVICE = (
+    "give a parameter set the console saved (POST /api/params/save, format nfnav-params)"
+)
 
 NOISE_FIELDS: tuple[str, ...] = tuple(
     [f"orientation.{axis}.{k}" for axis in ("roll", "pitch", "yaw") for k in ("q_angle", "q_bias")]
@@ -114,6 +139,17 @@ def terms_of(networks: dict[str, TSNetwork]) -> TermsMap:
             for var in net.inputs
         }
     return out
+
+
+def default_terms() -> TermsMap:
+    """The hand-tuned networks' terms shipped in the package (``core/nav/params``)."""
+    files = load_bbfh_params().behaviour_files
+    return terms_of({name: load_network(files[name]) for name in files})
+
+
+def default_noises() -> dict[str, float | list[float]]:
+    """The localiser's filter noises shipped in the package (the onboard rig's file)."""
+    return noise_values(load_localiser_params(ONBOARD_LOCALISER_PARAMS))
 
 
 def apply_terms(networks: dict[str, TSNetwork], edit: TermsMap) -> dict[str, TSNetwork]:
@@ -210,6 +246,63 @@ def check_nav_scalars(
     return out
 
 
+def edit_localiser(params: LocaliserParams, noises: Mapping[str, object]) -> LocaliserParams:
+    """``params`` with the filter ``noises`` (dotted paths of :data:`NOISE_FIELDS`) changed;
+    a bad key or value raises 422 naming it."""
+    unknown = sorted(set(noises) - set(NOISE_FIELDS))
+    if unknown:
+        raise InvalidInputError(
+            f"noises: unknown keys {unknown}; expected some of {list(NOISE_FIELDS)}"
+        )
+    data = localiser_params_to_dict(params)
+    for key, value in noises.items():
+        _check_noise(key, value)
+        *path, leaf = key.split(".")
+        old = _get(data, ".".join(path))[leaf]
+        if isinstance(old, list) != isinstance(value, list) or (
+            isinstance(old, list) and isinstance(value, list) and len(old) != len(value)
+        ):
+            shape = f"a list of {len(old)} numbers" if isinstance(old, list) else "a number"
+            raise InvalidInputError(f"noises.{key}: give {shape}")
+        _get(data, ".".join(path))[leaf] = value
+    try:
+        return localiser_params_from_dict(data)
+    except ConfigurationError as exc:
+        raise InvalidInputError(f"noises: {exc}") from None
+
+
+def apply_param_set(
+    navigator: object, controller: str, saved: ParamsSnapshot, localiser: LocaliserParams
+) -> LocaliserParams:
+    """Put a parameter set's settings and membership terms for ``controller`` into
+    ``navigator`` (under a planner, its local controller), in place, and give ``localiser``
+    with the set's filter noises (``nfnav run --params FILE``). Everything is checked
+    before anything changes: a bad field raises :class:`InvalidInputError` (or
+    :class:`NotAllowedError` for terms given to a controller without them) naming it."""
+    new_localiser = edit_localiser(localiser, saved.localiser_noises)
+    mine = saved.controllers.get(controller)
+    if mine is None:
+        return new_localiser
+    local = local_controller(navigator)
+    current = nav_scalars(local)
+    where = f"controllers.{controller}.nav"
+    unknown = sorted(set(mine.nav) - set(current))
+    if unknown:
+        _log.warning("%s: settings %s are unknown here, not applied", where, unknown)
+    scalars = check_nav_scalars(current, {k: v for k, v in mine.nav.items() if k in current}, where)
+    edited: dict[str, TSNetwork] = {}
+    if mine.membership is not None:
+        networks = live_networks(local, controller)
+        merged = apply_terms(networks, mine.membership)
+        edited = {name: merged[name] for name in mine.membership}
+    params = getattr(local, "params", None)
+    if scalars and params is not None and is_dataclass(params) and not isinstance(params, type):
+        local.params = replace(params, **scalars)  # type: ignore[attr-defined]
+    if edited:
+        install_behaviour_networks(navigator, {name: (net, None) for name, net in edited.items()})
+    return new_localiser
+
+
 class ParamsSaveError(SessionError):
     """An edit was applied but could not be saved to the data folder (HTTP 503)."""
 
@@ -230,6 +323,9 @@ class Tuning:
         # Every controller's section last saved or restored: a save replaces the running
         # controller's and carries the others (a switch of controller loses none).
         self._controllers: dict[str, ControllerParams] = {}
+        #: Where every recorded version is kept too (the session's store, which refers runs
+        #: to them: :mod:`server.store`); None: only the latest, in params.json.
+        self.history: DataStore | None = None
 
     def folder(self) -> Path:
         if self._dir is None:
@@ -255,27 +351,8 @@ class Tuning:
             files[name] = path
         return BBFHNavigator(current.robot, replace(current.params, behaviour_files=files))
 
-    def edited_localiser(self, noises: dict[str, object]) -> LocaliserParams:
-        unknown = sorted(set(noises) - set(NOISE_FIELDS))
-        if unknown:
-            raise InvalidInputError(
-                f"noises: unknown keys {unknown}; expected some of {list(NOISE_FIELDS)}"
-            )
-        data = localiser_params_to_dict(self.localiser_params)
-        for key, value in noises.items():
-            _check_noise(key, value)
-            *path, leaf = key.split(".")
-            old = _get(data, ".".join(path))[leaf]
-            if isinstance(old, list) != isinstance(value, list) or (
-                isinstance(old, list) and isinstance(value, list) and len(old) != len(value)
-            ):
-                shape = f"a list of {len(old)} numbers" if isinstance(old, list) else "a number"
-                raise InvalidInputError(f"noises.{key}: give {shape}")
-            _get(data, ".".join(path))[leaf] = value
-        try:
-            return localiser_params_from_dict(data)
-        except ConfigurationError as exc:
-            raise InvalidInputError(f"noises: {exc}") from None
+    def edited_localiser(self, noises: Mapping[str, object]) -> LocaliserParams:
+        return edit_localiser(self.localiser_params, noises)
 
     # -- persistence ------------------------------------------------------------------------
     def snapshot(self, session: RobotSession) -> ParamsSnapshot:
@@ -289,7 +366,9 @@ class Tuning:
         else:
             # The hand-tuned networks' terms, never a learned network's in use: a restart
             # without its file must not mix its terms into the hand-tuned network.
-            membership = terms_of(session.behaviour_sets.as_hand_tuned(live))
+            # (While the session is built, before its sets exist, nothing learned is in.)
+            sets = getattr(session, "behaviour_sets", None)
+            membership = terms_of(live if sets is None else sets.as_hand_tuned(live))
         controllers = dict(self._controllers)
         controllers[session.controller] = ControllerParams(nav_scalars(nav), membership)
         self._controllers = controllers
@@ -303,11 +382,17 @@ class Tuning:
 
     def record(self, session: RobotSession) -> None:
         """Save the session's parameters (call after every version bump); no-op without a
-        data folder. Raises :class:`ParamsSaveError` (503) when the disk refuses."""
+        data folder. Raises :class:`ParamsSaveError` (503) when the disk refuses. Every
+        version also goes to :attr:`history` (queued: it never waits for the disk)."""
+        if self.store is None and self.history is None:
+            return
+        snapshot = self.snapshot(session)
+        if self.history is not None:
+            self.history.save_params(snapshot.version, snapshot.to_dict())
         if self.store is None:
             return
         try:
-            self.store.save(self.snapshot(session))
+            self.store.save(snapshot)
         except OSError as exc:
             _log.error("parameters version %d not saved: %s", session.params_version, exc)
             raise ParamsSaveError(
@@ -315,6 +400,33 @@ class Tuning:
                 f"to {self.store.path} ({exc}): they will be lost at a restart; free disk "
                 "space or fix the folder's permissions, then apply them again"
             ) from exc
+
+    def save_set(
+        self, session: RobotSession, name: str, *, overwrite: bool = False
+    ) -> tuple[ParamsSnapshot, Path | None]:
+        """The session's current parameter set, written to ``<data_dir>/params/<name>.json``
+        atomically when there is a data folder (the path, else None). A set of that name
+        already there is refused (409) unless ``overwrite``; a disk that refuses raises
+        :class:`ParamsSaveError` (503)."""
+        snapshot = self.snapshot(session)
+        if self.store is None:
+            return snapshot, None
+        folder = self.store.folder / PARAM_SETS_DIR
+        path = folder / f"{name}.json"
+        if path.exists() and not overwrite:
+            raise NotAllowedError(
+                f"a parameter set {name!r} is already saved ({path}): give another name, or "
+                "overwrite: true to replace it"
+            )
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            write_atomic(path, json.dumps(snapshot.to_dict(), indent=2, allow_nan=False) + "\n")
+        except OSError as exc:
+            raise ParamsSaveError(
+                f"parameter set {name!r} could not be written to {path} ({exc}): free disk "
+                "space or fix the folder's permissions, then save again"
+            ) from exc
+        return snapshot, path
 
     def restore(self, session: RobotSession) -> bool:
         """Apply the saved parameters to a freshly built session; ``True`` when a saved
@@ -343,6 +455,36 @@ class Tuning:
         session.params_version = saved.version
         _log.info("parameters version %d restored from %s", saved.version, source)
         return True
+
+    def apply_file(self, session: RobotSession, path: Path) -> None:
+        """Apply a parameter set file (``serve --params FILE``, the layout of
+        :mod:`server.params_store`) on top of what the session runs: the running
+        controller's settings and membership terms, and the localiser's filter noises (not
+        the simulator's sonar noise: ``--noise`` says that). The version is bumped (and
+        recorded with a data folder). Raises :class:`ParamsFileError` naming the file and
+        what is wrong; nothing is applied then."""
+        saved = read_snapshot(path, PARAM_SET_ADVICE)
+        mine = saved.controllers.get(session.controller)
+        try:
+            localiser = edit_localiser(self.localiser_params, saved.localiser_noises)
+            if mine is not None:
+                self._restore_controller(session, mine)
+        except (InvalidInputError, NotAllowedError) as exc:
+            raise ParamsFileError(f"{path}: {exc}; {PARAM_SET_ADVICE}") from None
+        if mine is None:
+            _log.warning(
+                "%s has no settings for controller %s (it has %s): only the localiser's "
+                "noises apply",
+                path,
+                session.controller,
+                ", ".join(sorted(saved.controllers)) or "none",
+            )
+        if noise_values(localiser) != noise_values(self.localiser_params):
+            self.localiser_params = localiser
+            session.reset_localiser()
+        session.params_version += 1
+        self.record(session)
+        _log.info("parameters version %d from %s", session.params_version, path)
 
     def _restore_controller(self, session: RobotSession, saved: ControllerParams) -> None:
         nav = session.local_navigator

@@ -11,6 +11,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict
 
+from server.store.records import RunRecord
+
 __all__ = [
     "Attitude",
     "CommandOut",
@@ -143,6 +145,8 @@ class RecordStatus(_Wire):
     elapsed_s: float | None
     error: str
     last_file: str | None
+    demo_for: str | None
+    demo_by: str | None
 
 
 class ReplayMarkerOut(_Wire):
@@ -233,6 +237,7 @@ class StateOut(_Wire):
     map_version: int
     lease: LeaseState
     record: RecordStatus
+    last_run: RunRecord | None
     replay: ReplayState | None
 
 

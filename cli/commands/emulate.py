@@ -4,9 +4,10 @@
                        [--subclass p3at-sh|p3at] [--sip-period-ms MS] [--watchdog-ms MS]
                        [--odometry-noise M_PER_M] [--loss P] [--corruption P] [--all-sonar]
                        [--amrisim] [--hub-tcp PORT | --hub-pty] [--seed N] [--duration S]
-                       [--report]
+                       [--report] [--mag-hard-iron X,Y,Z] [--mag-soft-iron S]
     nfnav emulate hub  [--tcp PORT | --pty] --map FILE|NAME [--start NAME|x,y,deg]
                        [--imu-rate HZ] [--rssi-rate HZ] [--seed N] [--duration S]
+                       [--mag-hard-iron X,Y,Z] [--mag-soft-iron S]
 
 TCP listens on 127.0.0.1 only (default port 8101 for the robot, 8102 for the hub; 0 picks
 a free one). ``--pty`` creates a pseudo-terminal and prints its path, to be opened like a
@@ -14,6 +15,11 @@ serial port. With ``--hub-*`` the robot also carries a sensor hub streaming the 
 RSSI of the same simulated body. Each URL is printed on its own line (``p3at: URL``,
 ``hub: URL``) once it is served; the emulator runs until interrupted (SIGINT or SIGTERM)
 or for ``--duration`` seconds, then closes its ports and pseudo-terminals.
+
+``--mag-hard-iron`` and ``--mag-soft-iron`` plant the hub magnetometer's hard iron V (µT,
+body FRD) and soft-iron distortion S (``a,b,c,d``: the horizontal 2×2, or 9 numbers, row
+major): each reading is S B + V + noise (:mod:`core.sim.sensors`), so a calibration can be
+checked against them.
 
 ``--report`` (p3at): after a clean stop, once the servers are closed, print one more line,
 a JSON object with the simulator's ground truth, which the ARCOS link does not carry::
@@ -42,6 +48,7 @@ from cli.args import UsageError, resolve_map, resolve_start
 if TYPE_CHECKING:
     from core.drivers.emulator import DeviceServer
     from core.maps.model import Map, StartPose
+    from core.sim.sensors import SensorParams
 
     Servers = list[tuple[str, DeviceServer[Any]]]
 
@@ -61,6 +68,17 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         q.add_argument("--start", help="start pose: a name of the map or x,y,deg")
         q.add_argument("--seed", type=int, default=0, help="seed of every random stream")
         q.add_argument("--duration", type=float, help="stop after this many seconds")
+        q.add_argument(
+            "--mag-hard-iron",
+            dest="mag_hard_iron",
+            help="the emulated magnetometer's hard iron V, x,y,z µT (default the thesis phone's)",
+        )
+        q.add_argument(
+            "--mag-soft-iron",
+            dest="mag_soft_iron",
+            help="the emulated magnetometer's soft-iron distortion S (reading = S B + V): "
+            "a,b,c,d (2x2) or 9 numbers, row major (default the identity)",
+        )
         q.set_defaults(default_port=port)
     robot.add_argument("--subclass", default="p3at-sh", help="p3at-sh (mm) or p3at (0.465 mm)")
     robot.add_argument("--sip-period-ms", type=float, default=100.0)
@@ -158,6 +176,25 @@ def _report(srv: DeviceServer[Any]) -> dict[str, object]:
     }
 
 
+def _mag_sensors(args: argparse.Namespace) -> SensorParams:
+    """The hub's sensors with the planted magnetometer of ``--mag-hard-iron/--mag-soft-iron``."""
+    from dataclasses import replace
+
+    from core.loc.mag_calibration import parse_soft_iron
+    from core.sim.sensors import ImuParams, SensorParams
+    from server.settings import SettingsError, parse_vector
+
+    imu = ImuParams()
+    try:
+        if args.mag_hard_iron is not None:
+            imu = replace(imu, hard_iron_ut=parse_vector(args.mag_hard_iron, "--mag-hard-iron"))
+        if args.mag_soft_iron is not None:
+            imu = replace(imu, soft_iron=parse_soft_iron(args.mag_soft_iron, "--mag-soft-iron"))
+    except SettingsError as exc:
+        raise _BadInput(str(exc)) from None
+    return SensorParams(imu=imu)
+
+
 def _build(args: argparse.Namespace, world_map: Map, start: StartPose) -> Servers:
     from core.drivers.emulator import DeviceServer, EmulatorConfig, P3ATDevice
     from core.drivers.hub import HubDevice, HubEmulatorConfig
@@ -166,6 +203,7 @@ def _build(args: argparse.Namespace, world_map: Map, start: StartPose) -> Server
     from core.types import Pose2D
 
     pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
+    sensors = _mag_sensors(args)
     port = args.default_port if args.tcp is None else args.tcp
     if not 0 <= port <= 65535:
         raise _BadInput(f"--tcp {port}: a TCP port 0..65535")
@@ -174,7 +212,7 @@ def _build(args: argparse.Namespace, world_map: Map, start: StartPose) -> Server
         hub_config = HubEmulatorConfig(
             imu_rate_hz=args.imu_rate, rssi_rate_hz=args.rssi_rate, seed=args.seed
         )
-        hub = HubDevice(sim, world_map, hub_config)
+        hub = HubDevice(sim, world_map, hub_config, sensors=sensors)
         return [("hub", DeviceServer(hub, port=port, pty=args.pty, name="hub"))]
     config = EmulatorConfig(
         subclass=args.subclass,
@@ -194,7 +232,11 @@ def _build(args: argparse.Namespace, world_map: Map, start: StartPose) -> Server
     ]
     if args.hub_tcp is not None or args.hub_pty:
         hub = HubDevice(
-            robot.simulator, world_map, HubEmulatorConfig(seed=args.seed), steps_sim=False
+            robot.simulator,
+            world_map,
+            HubEmulatorConfig(seed=args.seed),
+            sensors=sensors,
+            steps_sim=False,
         )
         hub_port = 0 if args.hub_tcp is None else args.hub_tcp
         servers.append(

@@ -5,8 +5,9 @@
               [--plot PNG] [--json] [--size WxH | --resolution M] [--pose truth|estimate]
               [--planner none|grid|map] [--beam-model cone|histogram]
               [--sensors sonar|laser|sonar+laser] [--record FILE.mcap]
-              [--demo-for NAME [--expert]] [--behaviour-params NAME=FILE ...]
-    nfnav run --backend p3at --port URL [--hub URL [--hard-iron X,Y,Z]] --map FILE ...
+              [--demo-for NAME [--expert]] [--behaviour-params NAME=FILE ...] [--params FILE]
+    nfnav run --backend p3at --port URL [--hub URL [--hard-iron X,Y,Z] [--soft-iron S]]
+              --map FILE ...
 
 ``--record FILE.mcap`` writes the whole run to an MCAP file (:mod:`core.record`; read it
 with ``nfnav export`` or open it in Foxglove); an existing file is replaced.
@@ -15,7 +16,10 @@ with ``nfnav export`` or open it in Foxglove); an existing file is replaced.
 that behaviour (:mod:`core.learn.expert`, from the simulator's true map) drives while the
 navigator computes alongside, which is what ``nfnav train`` learns from.
 ``--behaviour-params NAME=FILE`` (repeatable) makes BBFH use the network in ``FILE`` (e.g.
-one ``nfnav train`` wrote) for ``NAME``.
+one ``nfnav train`` wrote) for ``NAME``. ``--params FILE`` applies a parameter set the console
+saved (``POST /api/params/save``, format ``nfnav-params``): the controller's membership terms
+and settings, and the localiser's filter noises (used with ``--pose estimate`` and ``--hub``);
+a file that does not fit exits with status 2 naming the file and the field.
 
 Exit status: 0 when the goal was reached, 1 when it was not (or the robot could not be
 reached), 2 on bad input (with a message on stderr saying what to change).
@@ -49,6 +53,7 @@ from core.robots import robot_names
 
 if TYPE_CHECKING:
     from core.bench.episode import EpisodeResult
+    from core.loc.localiser import LocaliserParams
     from core.maps import Goal, Map, StartPose
     from core.record import Recorder
     from core.robots import RobotSpec
@@ -83,6 +88,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     run.add_argument(
         "--hard-iron", dest="hard_iron", help="hub magnetometer hard-iron offset x,y,z (µT)"
+    )
+    run.add_argument(
+        "--soft-iron",
+        dest="soft_iron",
+        help="hub magnetometer soft-iron correction W (m_c = W (m - V)): a,b,c,d (2x2, "
+        "horizontal) or 9 numbers (3x3), row major, as the calibration wizard prints it",
     )
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--max-time", type=float, default=300.0, help="simulated seconds")
@@ -141,7 +152,44 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help=f"use this network file for a network ({', '.join(NETWORK_NAMES)}), e.g. one "
         "nfnav train wrote; repeatable",
     )
+    run.add_argument(
+        "--params",
+        metavar="FILE",
+        help="a parameter set the console saved (POST /api/params/save): the controller's "
+        "membership terms and settings and the localiser's noises",
+    )
     run.set_defaults(func=cmd_run)
+
+
+def _apply_param_set(args: argparse.Namespace, nav: object) -> LocaliserParams | None:
+    """``--params FILE`` put into ``nav``; the localiser's parameters with its noises
+    (None without the flag). UsageError naming the file and the field otherwise."""
+    if args.params is None:
+        return None
+    from core.loc.params import load_localiser_params
+    from core.loop import ONBOARD_LOCALISER_PARAMS
+    from server.errors import SessionError
+    from server.params_store import ParamsFileError, read_snapshot
+    from server.tuning import PARAM_SET_ADVICE, apply_param_set
+
+    path = Path(args.params)
+    if not path.is_file():
+        raise UsageError(f"--params {path}: no such file; {PARAM_SET_ADVICE}")
+    try:
+        saved = read_snapshot(path, PARAM_SET_ADVICE)
+        base = load_localiser_params(ONBOARD_LOCALISER_PARAMS)
+        localiser = apply_param_set(nav, args.controller, saved, base)
+    except ParamsFileError as exc:
+        raise UsageError(f"--params {exc}") from None
+    except (SessionError, ValueError) as exc:
+        raise UsageError(f"--params {path}: {exc}; {PARAM_SET_ADVICE}") from None
+    if args.controller not in saved.controllers:
+        print(
+            f"nfnav: note: {path} has no settings for {args.controller} (it has "
+            f"{', '.join(sorted(saved.controllers)) or 'none'}): only the localiser's noises apply",
+            file=sys.stderr,
+        )
+    return localiser
 
 
 def _behaviour_overrides(args: argparse.Namespace) -> dict[str, Path]:
@@ -201,6 +249,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     robot_only = [f for f, v in (("--port", args.port), ("--hub", args.hub)) if v]
     if args.hard_iron is not None:
         robot_only.append("--hard-iron")
+    if args.soft_iron is not None:
+        robot_only.append("--soft-iron")
     if robot_only:
         raise UsageError(
             f"{', '.join(robot_only)}: for a robot; add --backend p3at (the simulator needs none)"
@@ -223,6 +273,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     robot = load_robot(robot_name)
     nav = make_controller(args.controller, robot, args.planner, args.beam_model)
     _apply_overrides(nav, overrides)
+    localiser_params = _apply_param_set(args, nav)
     sim_cfg = sim_config(args.noise, args.seed, args.sensors, robot.name)
     pose: PoseSource = args.pose or ("estimate" if world_map.access_points else "truth")
     if pose == "estimate" and not world_map.access_points:
@@ -277,6 +328,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             pose_source=pose,
             observer=observer,
             driver=driver,
+            localiser_params=localiser_params,
         )
         if recorder is not None:
             recorder.write_metadata("nfnav.result", res.to_json())
@@ -294,6 +346,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             out["recording"] = recording
         if overrides:
             out["behaviour_params"] = {k: str(v) for k, v in overrides.items()}
+        if args.params is not None:
+            out["params_file"] = str(args.params)
         if args.demo_for is not None:
             out["demo_for"] = args.demo_for
             out["driver"] = "expert" if args.expert else "navigator"
@@ -375,6 +429,7 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
     """``run --backend p3at --port URL``: the same navigator on a real or emulated P3-AT."""
     from core.drivers.backend import P3ATRobot
     from core.drivers.errors import DriverError
+    from core.loc.mag_calibration import parse_soft_iron
     from core.plan.factory import make_controller
     from core.realtime import freeze_setup
     from core.robot_loop import make_hub_localisation, run_on_robot
@@ -395,16 +450,20 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
         raise UsageError(f"--max-time {args.max_time}: must be > 0 seconds")
     try:
         hard_iron = parse_vector(args.hard_iron, "--hard-iron")
-    except SettingsError as exc:
+        soft_iron = parse_soft_iron(args.soft_iron, "--soft-iron")
+    except (SettingsError, ValueError) as exc:
         raise UsageError(str(exc)) from None
     if args.hard_iron is not None and not args.hub:
         raise UsageError("--hard-iron is the hub magnetometer's offset: give --hub URL too")
+    if args.soft_iron is not None and not args.hub:
+        raise UsageError("--soft-iron is the hub magnetometer's correction: give --hub URL too")
     check_planner(args.planner)
     check_beam_model(args.beam_model)
     overrides = _behaviour_overrides(args)
     robot_spec = load_robot("p3at")
     nav = make_controller(args.controller, robot_spec, args.planner, args.beam_model)
     _apply_overrides(nav, overrides)
+    localiser_params = _apply_param_set(args, nav)
     nav.reset(world_map)
     start_pose = Pose2D(start.x_m, start.y_m, start.heading_rad)
     freeze_setup()  # no full collection stalls the driver's reader past its SIP watchdog
@@ -416,7 +475,9 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
         return 1
     localisation = None
     if args.hub:
-        localisation = make_hub_localisation(start_pose, world_map.access_points, None, hard_iron)
+        localisation = make_hub_localisation(
+            start_pose, world_map.access_points, localiser_params, hard_iron, soft_iron
+        )
     try:
         res = run_on_robot(
             robot,

@@ -6,15 +6,21 @@
                 [--lease-burst 10] [--lease-rate-per-s 1] [--cors-origins URL,...]
                 [--allowed-hosts NAME,...] [--record DIR | --record-dir DIR]
                 [--foxglove-port P] [--behaviour-params NAME=FILE ...] [--ws-compression]
-    nfnav serve --backend p3at --port URL [--hub URL] [--hard-iron X,Y,Z]
+                [--params FILE]
+    nfnav serve --backend p3at --port URL [--hub URL] [--hard-iron X,Y,Z] [--soft-iron S]
                 [--http-port 8000] [--map FILE|NAME] ...
+    nfnav serve [--mag-hard-iron X,Y,Z] [--mag-soft-iron S] ...   (the simulator's magnetometer)
 
 ``--port`` is the console's TCP port when it is a number and the robot's port when it is a
 device path or a pyserial URL (``/dev/ttyUSB0``, ``socket://127.0.0.1:8101``), as in
 ``nfnav run --backend p3at --port URL``; ``--http-port`` names the console's port
 explicitly. With ``--hub URL`` the sensor hub's IMU and RSSI feed the fusion localiser and
 the navigator drives on its estimate; ``--hard-iron`` is the magnetometer's hard-iron
-offset (µT, body FRD) to remove.
+offset (µT, body FRD) to remove and ``--soft-iron`` the soft-iron correction W applied after
+it (m_c = W (m - V); ``a,b,c,d`` for the horizontal 2×2 or 9 numbers, row major), as the
+calibration wizard (``POST /api/calibration/accept``) answers them. ``--mag-hard-iron`` and
+``--mag-soft-iron`` plant the simulator's magnetometer errors instead (its reading is
+S B + V + noise; :mod:`core.sim.sensors`), for the wizard to find.
 
 Every flag has an ``NFNAV_*`` environment twin (``NFNAV_PORT``, ``NFNAV_TOKEN``, ...); a
 flag wins. Without a token one is generated and printed; a non-loopback ``--host`` needs
@@ -36,6 +42,19 @@ after a controller switch or a reset too; the console's Behaviours panel (``/api
 switches each behaviour between its hand-tuned network and the loaded files, live. A file
 that is not a network, or takes other inputs or gives other outputs than ``NAME``'s, stops
 the start-up with exit status 2 and a message naming the flag, the file and the problem.
+
+``--params FILE`` applies a parameter set the console saved (``POST /api/params/save``, the
+tuning panel's Save; format ``nfnav-params``, as ``<data_dir>/params.json``) at the start:
+the starting controller's settings and membership terms and the localiser's filter noises
+(not the sonar noise: ``--noise`` says that), on top of what ``--data-dir`` restored, as
+one more parameter version. A file that cannot be read, or a term or noise it refuses,
+stops the start-up with exit status 2 and a message naming the file and the field.
+
+The data folder (``--data-dir DIR``, ``NFNAV_DATA_DIR``; default the per-user
+``$XDG_DATA_HOME/nfnav``, else ``~/.local/share/nfnav``; ``--data-dir ''`` keeps everything
+in memory) holds ``nfnav.db`` (:mod:`server.store`: the run history, every parameter
+version, calibrations and surveys), ``params.json`` (the latest parameters, restored at the
+start) and ``recordings/``; where it is is printed at the start.
 """
 
 from __future__ import annotations
@@ -106,6 +125,22 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument(
         "--hard-iron", dest="hard_iron", help="hub magnetometer hard-iron offset x,y,z (µT)"
     )
+    p.add_argument(
+        "--soft-iron",
+        dest="soft_iron",
+        help="hub magnetometer soft-iron correction W: a,b,c,d (2x2) or 9 numbers, row major",
+    )
+    p.add_argument(
+        "--mag-hard-iron",
+        dest="mag_hard_iron",
+        help="the simulator's magnetometer hard iron V, x,y,z µT (default the thesis phone's)",
+    )
+    p.add_argument(
+        "--mag-soft-iron",
+        dest="mag_soft_iron",
+        help="the simulator's magnetometer soft-iron distortion S (reading = S B + V): "
+        "a,b,c,d or 9 numbers, row major (default the identity)",
+    )
     p.add_argument("--map", help="map file or built-in name (default cluttered)")
     p.add_argument("--backend", help="robot backend: sim (default) or p3at")
     p.add_argument("--token", help="control token (default: generated and printed)")
@@ -136,7 +171,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument(
         "--data-dir",
         dest="data_dir",
-        help="folder for state that survives a restart (parameter versions); default: memory",
+        help="folder for what survives a restart: the run history, parameter versions, "
+        "calibrations and surveys (nfnav.db), recordings; default $XDG_DATA_HOME/nfnav or "
+        "~/.local/share/nfnav; '' keeps them in memory",
     )
     p.add_argument(
         "--max-upload-mb",
@@ -198,6 +235,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help=f"use this network file for a network ({', '.join(NETWORK_NAMES)}) from the "
         "start, e.g. one nfnav train wrote; repeatable; the console switches it live",
     )
+    p.add_argument(
+        "--params",
+        metavar="FILE",
+        help="a parameter set the console saved (POST /api/params/save): membership terms, "
+        "the controller's settings and the localiser's noises, applied from the start",
+    )
     p.set_defaults(func=_serve)
 
 
@@ -207,6 +250,7 @@ def _serve(args: argparse.Namespace) -> int:
     from core.drivers.errors import DriverError
     from server.app import create_app, uvicorn_config
     from server.settings import SettingsError, load_settings
+    from server.store import default_data_dir
 
     flags: dict[str, object] = {
         k: getattr(args, k)
@@ -236,16 +280,22 @@ def _serve(args: argparse.Namespace) -> int:
             "record_dir",
             "foxglove_port",
             "behaviour_params",
+            "params",
         )
     }
     flags["viser"] = "off" if args.no_3d else None
     flags["hub_url"] = args.hub
     flags["hard_iron"] = args.hard_iron
+    flags["soft_iron"] = args.soft_iron
+    flags["mag_hard_iron"] = args.mag_hard_iron
+    flags["mag_soft_iron"] = args.mag_soft_iron
     port = args.port
     if port is not None and not port.strip().lstrip("-").isdigit():
         flags["robot_url"] = port  # a device or URL: the robot's port
         port = None
     flags["port"] = args.http_port if args.http_port is not None else port
+    if args.data_dir is None and "NFNAV_DATA_DIR" not in os.environ:
+        flags["data_dir"] = str(default_data_dir(os.environ))  # the per-user data folder
     try:
         # The console shows the 3D view unless told not to (tests and benches opt in).
         settings = load_settings(flags, {"NFNAV_VISER": "on", **os.environ})
@@ -305,6 +355,8 @@ def _serve(args: argparse.Namespace) -> int:
     if settings.record_dir is not None:
         every = "every run is recorded" if settings.record_runs else "recordings"
         print(f"recording: {every} to {settings.record_dir}", flush=True)
+    where = settings.data_dir if settings.data_dir is not None else "memory only (--data-dir '')"
+    print(f"data folder: {where} (run history, parameter versions, calibrations)", flush=True)
     note_if_page_missing(settings)
     uvicorn.Server(uvicorn_config(app, settings)).run(sockets=[sock])
     return 0

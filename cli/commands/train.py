@@ -5,7 +5,8 @@
                 [--block S] [--start FILE.json] [--json]
 
 The demonstrations are recordings (``nfnav run --record FILE.mcap --demo-for NAME
---expert``, or a console session) in which an operator or a scripted expert drove while
+--expert``, or a console recording with a demonstration marked: the Record bar's "demo
+for:", ``POST /api/record/demo``) in which an operator or a scripted expert drove while
 BBFH computed alongside. From each, the cycles marked as a demonstration for ``NAME`` in
 which the navigator was overridden give pairs (that behaviour network's inputs, the
 command sent in the network's output units); whole blocks of ``--block`` seconds,

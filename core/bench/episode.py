@@ -51,6 +51,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from core.loc.localiser import LocaliserParams
 from core.loop import ControlLoop, Cycle, make_onboard_localisation
 from core.maps.model import Goal, Map, StartPose
 from core.nav.base import Navigator
@@ -221,10 +222,12 @@ def run_episode(
     pose_source: PoseSource = "truth",
     observer: CycleObserver | None = None,
     driver: Driver | None = None,
+    localiser_params: LocaliserParams | None = None,
 ) -> EpisodeResult:
     """Run until the navigator reports the goal or ``max_time_s``; see the module docstring.
 
-    With ``pose_source="estimate"`` the sensors' noise is seeded from the simulator's seed.
+    With ``pose_source="estimate"`` the sensors' noise is seeded from the simulator's seed,
+    and the localiser runs on ``localiser_params`` (default: the onboard rig's).
     """
     if pose_source not in POSE_SOURCES:
         raise ValueError(f"pose_source must be one of {POSE_SOURCES}, got {pose_source!r}")
@@ -237,7 +240,9 @@ def run_episode(
     if pose_source == "estimate":
         # A stream of its own so the sensors never disturb the simulator's sonar noise.
         rng = np.random.default_rng(np.random.SeedSequence([sim_cfg.seed, 0x10C]))
-        localisation = make_onboard_localisation(world_map, robot, start_pose, rng)
+        localisation = make_onboard_localisation(
+            world_map, robot, start_pose, rng, localiser_params=localiser_params
+        )
     loop = ControlLoop(sim, navigator, (goal.x_m, goal.y_m), cfg.control_period_s, localisation)
     sq_pos = 0.0
     sq_heading = 0.0

@@ -23,7 +23,7 @@ Inputs are taken by the network's input names; a ``*_deg`` input is read from th
 ``*_rad`` field (the recording is in SI) and converted back. Targets are the command in the
 network's output units (:mod:`core.learn.targets`), through the low-level controller and
 actuator model of the navigator's parameters (``bbfh.json`` unless given; the goal-seeking
-network the recording's ``behaviour_params`` metadata names, when the run used another) and
+network the recording's metadata names, when the run used another) and
 the robot the recording attached. Pairs keep their time and file, so
 :func:`time_block_split` can hold out whole stretches of time.
 """
@@ -124,12 +124,15 @@ def _segment_for(segments: list[tuple[float, float, str, str]], t: float) -> str
 def _recorded_goal_seeking(
     meta: dict[str, object], default: TSNetwork, path: str, notes: list[str]
 ) -> TSNetwork:
-    """The low-level controller the run used: the goal-seeking network a recording names in
-    its ``behaviour_params`` metadata (``run --behaviour-params``), else ``default``."""
+    """The low-level controller the run used: the goal-seeking network's file a recording
+    names in its metadata, else ``default``. ``nfnav run --behaviour-params`` writes the
+    files as ``behaviour_params``; a console (``command`` serve) writes the sets' names
+    there and their files as ``behaviour_files``."""
     from core.fuzzy import FuzzyConfigError, load_network
 
-    overrides = meta.get("behaviour_params")
-    file = overrides.get("goal_seeking") if isinstance(overrides, dict) else None
+    key = "behaviour_files" if meta.get("command") == "serve" else "behaviour_params"
+    named = meta.get(key)
+    file = named.get("goal_seeking") if isinstance(named, dict) else None
     if not isinstance(file, str):
         return default
     try:
@@ -277,7 +280,7 @@ def load_demos(
         raise DemoError(
             f"no demonstration cycles for {behaviour} in {', '.join(str(p) for p in paths)} "
             f"({detail}); record one with nfnav run --record FILE.mcap --demo-for {behaviour} "
-            "--expert, or drive it in the console"
+            "--expert, or in the console: record, mark a demo for it and drive by teleop"
         )
     return DemoSet(
         behaviour=behaviour,

@@ -135,6 +135,9 @@ class BBFHNavigator(NavigatorShell):
                 "trusting_plan": self._trusting_plan,
             },
             "heading_error_deg": self._heading_error_deg,
+            # What each network (the arbiter too) was fed at the last step, by input name
+            # and in its units: the tuning panel marks them on the membership plots.
+            "inputs": self.behaviours.network_inputs(self._forces, self._heading_error_deg),
             "goal_distance_m": self._goal_distance_m,
             "goal_reached": self._goal_reached,
             "escape": {

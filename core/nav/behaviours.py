@@ -140,6 +140,19 @@ class Behaviours:
             out[name] = {v.name: float(x) for v, x in zip(variables, vectors[name], strict=True)}
         return out
 
+    def network_inputs(
+        self, forces: SectorForces, heading_error_deg: float
+    ) -> dict[str, dict[str, float]]:
+        """:meth:`named_inputs` with the arbiter's too: every network's inputs by name."""
+        vectors = behaviour_inputs(forces, heading_error_deg)
+        return {
+            name: {
+                v.name: float(x)
+                for v, x in zip(self.network(name).inputs, vectors[name], strict=True)
+            }
+            for name in NETWORK_NAMES
+        }
+
     def steer(self, turn_deg: float, max_steering_deg: float) -> float:
         """Low-level steering: goal seeking toward a sub-goal at heading + turn.
 

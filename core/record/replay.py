@@ -519,7 +519,10 @@ class Timeline:
                 "elapsed_s": None,
                 "error": "",
                 "last_file": None,
+                "demo_for": None,
+                "demo_by": None,
             },
+            "last_run": None,  # a recording shows no run summary
             "replay": None,
         }
 

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 from core.loc.localiser import Estimate, LocaliserParams
+from core.loc.mag_calibration import MagCorrection
 from core.loop import Cycle
 from core.maps.model import Map
 from core.nav.base import Navigator
@@ -105,5 +106,19 @@ class Backend(Protocol):
 
     def wait_tick(self, timeout_s: float) -> bool:
         """Block until the next packet (robot backends; the simulator returns at once)."""
+
+    @property
+    def magnetometer_available(self) -> bool:
+        """Whether :meth:`magnetometer_readings` has readings to give (a hub or the simulator)."""
+
+    def magnetometer_readings(self) -> list[tuple[float, float, float]]:
+        """The raw magnetometer readings (µT, body FRD) since the previous call, in order."""
+
+    @property
+    def mag_correction(self) -> MagCorrection:
+        """The correction the localiser applies to the magnetometer."""
+
+    def set_mag_correction(self, correction: MagCorrection) -> None:
+        """Correct the magnetometer so from now on (and after a rewire)."""
 
     def close(self) -> None: ...

@@ -25,6 +25,7 @@ from core.drivers.backend import P3ATRobot, RobotReading
 from core.drivers.errors import NotConnectedError
 from core.drivers.p3at_types import LinkState
 from core.loc.localiser import LocaliserParams
+from core.loc.mag_calibration import IDENTITY3, MagCorrection, Mat3
 from core.maps.model import Map
 from core.nav.base import Navigator
 from core.robot_loop import HubLocalisation, RobotLoop, make_hub_localisation
@@ -56,12 +57,14 @@ class P3ATBackend:
         *,
         control_period_s: float,
         hard_iron_ut: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        soft_iron: Mat3 = IDENTITY3,
     ) -> None:
         self.robot = robot
         self.map = world_map
         self.spec = spec
         self.control_period_s = control_period_s
-        self.hard_iron_ut = hard_iron_ut
+        self._mag_correction = MagCorrection(hard_iron_ut, soft_iron)
+        self._mag_seen: RobotReading | None = None
         self.has_localiser = robot.hub is not None
         self._t0 = time.monotonic()
         self._released = False
@@ -77,8 +80,9 @@ class P3ATBackend:
     ) -> RobotLoop:
         localisation: HubLocalisation | None = None
         if self.has_localiser:
+            c = self._mag_correction
             localisation = make_hub_localisation(
-                start, self.map.access_points, localiser_params, self.hard_iron_ut
+                start, self.map.access_points, localiser_params, c.hard_iron_ut, c.soft_iron
             )
         return RobotLoop(
             self.robot, navigator, goal_xy_m, start, self.control_period_s, localisation
@@ -169,6 +173,29 @@ class P3ATBackend:
 
     def wait_tick(self, timeout_s: float) -> bool:
         return self.robot.wait_next(timeout_s)
+
+    # -- the hub's magnetometer (server.calibration) --------------------------------------
+    @property
+    def magnetometer_available(self) -> bool:
+        return self.robot.hub is not None
+
+    @property
+    def mag_correction(self) -> MagCorrection:
+        return self._mag_correction
+
+    def set_mag_correction(self, correction: MagCorrection) -> None:
+        self._mag_correction = correction
+        if self.loop.localisation is not None:
+            self.loop.localisation.correction = correction
+
+    def magnetometer_readings(self) -> list[tuple[float, float, float]]:
+        """The hub's samples of the newest reading (each read takes those that arrived
+        since the previous one), once."""
+        reading = self.loop.last_reading
+        if reading is None or reading is self._mag_seen or reading.hub is None:
+            return []
+        self._mag_seen = reading
+        return [t.sample.mag_ut for t in reading.hub.imu]
 
     # -- what the session asks -------------------------------------------------------------
     def rewire(

@@ -1,4 +1,11 @@
-"""The simulator backend: a pymunk world, moved by the session's own clock."""
+"""The simulator backend: a pymunk world, moved by the session's own clock.
+
+The magnetometer (:attr:`SimBackend.sensor_params`, planted hard and soft iron included) is
+read by the localiser when it runs, corrected with the sensors' true values unless a
+calibration was set (:meth:`SimBackend.set_mag_correction`); the calibration wizard reads
+it through :meth:`SimBackend.magnetometer_readings`, a sensor suite of its own sampled once
+per call (its own seeded noise stream, so the localiser's readings do not change).
+"""
 
 from __future__ import annotations
 
@@ -7,12 +14,14 @@ from collections.abc import Callable
 import numpy as np
 
 from core.loc.localiser import LocaliserParams
+from core.loc.mag_calibration import MagCorrection, inverse_soft_iron
 from core.loop import ControlLoop, make_onboard_localisation
 from core.maps.model import Map
 from core.nav.base import Navigator
 from core.robots import RobotSpec
 from core.sim import SimConfig, SimSnapshot, Simulator, parse_noise
 from core.sim.config import SensorSet
+from core.sim.sensors import SensorParams, SensorSuite, motion_of
 from core.types import Command, Pose2D
 from server.errors import InvalidInputError
 
@@ -42,7 +51,12 @@ class SimBackend:
         control_period_s: float,
         localiser: bool,
         sensors: SensorSet = "sonar",
+        sensor_params: SensorParams | None = None,
     ) -> None:
+        self.sensor_params = sensor_params if sensor_params is not None else SensorParams()
+        self._mag_correction: MagCorrection | None = None  # None: the sensors' true values
+        self._mag_suite: tuple[Simulator, SensorSuite] | None = None
+        self._mag_last_s = -1.0
         self.map = world_map
         self.robot = robot
         self.sensors: SensorSet = sensors
@@ -93,7 +107,13 @@ class SimBackend:
         if self.has_localiser:
             rng = np.random.default_rng(self.seed)
             localisation = make_onboard_localisation(
-                self.map, self.robot, self.sim.pose, rng, localiser_params=localiser_params
+                self.map,
+                self.robot,
+                self.sim.pose,
+                rng,
+                sensor_params=self.sensor_params,
+                localiser_params=localiser_params,
+                correction=self._mag_correction,
             )
         return ControlLoop(
             self.sim, navigator, goal_xy_m, self.control_period_s, localisation=localisation
@@ -149,6 +169,32 @@ class SimBackend:
 
     def wait_tick(self, timeout_s: float) -> bool:
         return True
+
+    # -- the magnetometer (server.calibration) --------------------------------------------
+    magnetometer_available = True
+
+    @property
+    def mag_correction(self) -> MagCorrection:
+        if self._mag_correction is not None:
+            return self._mag_correction
+        imu = self.sensor_params.imu
+        return MagCorrection(imu.hard_iron_ut, inverse_soft_iron(imu.soft_iron))
+
+    def set_mag_correction(self, correction: MagCorrection) -> None:
+        self._mag_correction = correction
+        if self.loop.localisation is not None:
+            self.loop.localisation.correction = correction
+
+    def magnetometer_readings(self) -> list[tuple[float, float, float]]:
+        """The IMU reading due now, if one is (a fresh suite after the simulator was rebuilt
+        or its clock went back: a reset)."""
+        t = self.sim.time_s
+        if self._mag_suite is None or self._mag_suite[0] is not self.sim or t < self._mag_last_s:
+            rng = np.random.default_rng([self.seed, 0x4D4147])  # its own stream: "MAG"
+            self._mag_suite = (self.sim, SensorSuite(self.robot, self.sensor_params, rng))
+        self._mag_last_s = t
+        frame = self._mag_suite[1].poll(motion_of(self.sim))
+        return [] if frame.imu is None else [frame.imu.mag_ut]
 
     def close(self) -> None:
         return None

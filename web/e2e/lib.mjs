@@ -1,10 +1,18 @@
 // Shared pieces of the end-to-end scripts: the browser, waiting, steps and checks.
-import { existsSync } from "node:fs";
+import { existsSync, mkdtempSync, rmSync } from "node:fs";
 import { createServer } from "node:net";
-import { resolve } from "node:path";
+import { tmpdir } from "node:os";
+import { join, resolve } from "node:path";
 import { chromium } from "playwright-core";
 
 export const ROOT = resolve(import.meta.dirname, "..", "..");
+
+// `nfnav serve` keeps its data (run history, parameters) in the user's data folder unless
+// told otherwise: every server a script spawns (they inherit this environment) writes into a
+// temporary one instead, removed when the script ends. A script may still pass --data-dir.
+export const DATA_DIR = mkdtempSync(join(tmpdir(), "nfnav-e2e-data-"));
+process.env.NFNAV_DATA_DIR = DATA_DIR;
+process.on("exit", () => rmSync(DATA_DIR, { recursive: true, force: true }));
 export const CHROMIUM = process.env.NFNAV_CHROMIUM ?? "/usr/bin/chromium";
 export const TOKEN = "e2e-token";
 export const FLAGS = [

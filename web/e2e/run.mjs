@@ -220,7 +220,7 @@ async function main() {
       await waitFor("the planner map again", async () => (await state()).plan?.planner === "map", 30000);
     });
 
-    await step("record: the button records, stops, and links the file to download", async () => {
+    await step("record: the button records, a demo is marked and driven, stop, the file to download", async () => {
       await api("POST", "/api/run/reset");
       await op.click("#run-record");
       await op.locator("#run-record-state", { hasText: "REC" }).waitFor();
@@ -229,6 +229,26 @@ async function main() {
       // The size is measured about once a second: wait until some of the run is on disk.
       await waitFor("bytes on disk", async () => (await state()).record.bytes > 0, 15000);
       await op.locator("#run-record-state", { hasText: /REC \d+:\d\d · \d+/ }).waitFor();
+
+      // A demonstration while recording: choose the behaviour (the select gives the keys
+      // back), start it, drive by keyboard, end it.
+      await op.click("#mode-teleop");
+      await op.focus("#run-demo-for");
+      await op.selectOption("#run-demo-for", "wall_following_left");
+      check(await op.evaluate(() => document.activeElement?.id !== "run-demo-for"), "the select kept the focus");
+      await op.click("#run-demo-toggle");
+      await op.locator("#run-record-state", { hasText: "demo: wall following left" }).waitFor();
+      await op.locator("#run-demo-toggle.active", { hasText: "End demo" }).waitFor();
+      check((await api("GET", "/api/record")).demo_for === "wall_following_left", "GET /api/record has no demo_for");
+      await op.keyboard.down("w");
+      await waitFor("driving by hand", async () => (await state()).command.speed_mps > 0.1, 5000);
+      await sleep(300);
+      await op.keyboard.up("w");
+      await op.click("#run-demo-toggle");
+      await op.locator("#run-demo-toggle", { hasText: "Start demo" }).waitFor();
+      await waitFor("the demo ended", async () => (await api("GET", "/api/record")).demo_for === null);
+      check(!(await op.textContent("#run-record-state")).includes("demo:"), "the readout still shows the demo");
+
       await op.click("#run-record");
       await op.locator("#run-record-state", { hasText: "not recording" }).waitFor();
       const name = (await api("GET", "/api/record")).last_file;

@@ -5,14 +5,19 @@ import { connect } from "./core/connection";
 import { el, type PanelContext, type Panel, type Tool } from "./core/panel";
 import { Store } from "./core/store";
 import { behavioursPanel } from "./panels/behaviours";
+import { calibrationPanel } from "./panels/calibration";
 import { editorPanel } from "./panels/editor";
 import { explainPanel } from "./panels/explain";
+import { historyPanel } from "./panels/history";
+import { runSummaryPanel } from "./panels/history/summary";
 import { mapPanel } from "./panels/map";
 import { plotsPanel } from "./panels/plots";
 import { replayPanel } from "./panels/replay";
 import { runPanel } from "./panels/run";
 import { statusPanel } from "./panels/status";
+import { surveyPanel } from "./panels/survey";
 import { teleopPanel } from "./panels/teleop";
+import { tuningPanel } from "./panels/tuning";
 import { view3dPanel } from "./panels/view3d";
 
 const store = new Store();
@@ -50,7 +55,12 @@ mount("panel-run", runPanel);
 mount("panel-teleop", teleopPanel);
 mount("panel-explain", explainPanel);
 mount("panel-behaviours", behavioursPanel);
+mount("panel-tuning", tuningPanel);
 mount("panel-plots", plotsPanel);
+mount("panel-calibration", calibrationPanel);
+mount("panel-survey", surveyPanel);
+mount("panel-summary", runSummaryPanel);
+mount("panel-history", historyPanel);
 mount("panel-3d", view3dPanel);
 
 const stop = document.getElementById("big-stop");
@@ -59,7 +69,7 @@ if (stop) stop.onclick = () => api.send("POST", "/api/run/stop");
 // A console that replays a recording (`nfnav replay`; the state's `replay` is not null):
 // the timeline panel appears, and the panels that act on a robot (run, mode and teleop, the
 // editor) go, each leaving a note saying why; so does the STOP button (nothing moves).
-const ROBOT_PANELS = ["panel-run", "panel-teleop", "panel-editor"];
+const ROBOT_PANELS = ["panel-run", "panel-teleop", "panel-editor", "panel-calibration"];
 let replaying = false;
 store.subscribe((s) => {
   const replay = s.state?.replay;

@@ -3,7 +3,9 @@
 ``POST /api/record/start`` opens ``NAME.mcap`` (``?name=``; default: the UTC date and time,
 the map and the controller) in the record folder and records every cycle and event until
 ``POST /api/record/stop`` (or, for a recording ``serve --record`` began, the end of the
-run). ``GET /api/recordings`` lists the folder's recordings and
+run). ``POST /api/record/demo`` marks, in the recording, a demonstration for one of the
+behaviours from now on (``end`` ends it; stopping the recording does too), which
+``nfnav train`` learns from. ``GET /api/recordings`` lists the folder's recordings and
 ``GET /api/recordings/{name}`` downloads one: only a plain file name of that folder ending
 in ``.mcap`` is accepted (no folders, no '..'), so nothing outside it can be reached.
 """
@@ -21,11 +23,12 @@ from server.api.deps import Actor, LiveOnly, SessionDep, Viewer
 from server.api.responses import errors
 from server.errors import InvalidInputError, NotAllowedError, NotFoundError
 from server.recording import (
+    DEMO_BEHAVIOURS,
     RECORDING_NAME_MAX_CHARS,
     RECORDING_NAME_PATTERN,
     recording_name_problem,
 )
-from server.schemas import RecordingList, RecordingSummary, RecordOut
+from server.schemas import DemoIn, RecordingList, RecordingSummary, RecordOut
 from server.session import RobotSession
 
 router = APIRouter(prefix="/api", tags=["record"], dependencies=[Viewer], responses=errors(401))
@@ -44,6 +47,7 @@ def record_out(session: RobotSession) -> RecordOut:
             **status,
             "folder": None if folder is None else str(folder),
             "foxglove_url": None if live is None else live.url,
+            "demo_behaviours": list(DEMO_BEHAVIOURS),
             **hub.costs(),
         }
     )
@@ -81,6 +85,14 @@ async def stop_record(session: SessionDep, who: Actor) -> RecordOut:
     """Close the recording (its summary and index are written); answers once it is closed."""
     done = session.stop_recording(who=who)
     await asyncio.to_thread(done.wait, _STOP_WAIT_S)
+    return record_out(session)
+
+
+@router.post("/record/demo", dependencies=[LiveOnly], responses=errors(409, 422))
+async def mark_demo(body: DemoIn, session: SessionDep, who: Actor) -> RecordOut:
+    """From now on the operator demonstrates ``behaviour`` (teleop): a ``demo`` event in the
+    recording, until the next mark; ``end`` ends it (409 when nothing is recorded)."""
+    session.mark_demo(body.behaviour, who=who)
     return record_out(session)
 
 

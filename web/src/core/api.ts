@@ -24,7 +24,8 @@ export class Api {
     window.location.assign(`/?token=${encodeURIComponent(token)}`);
   }
 
-  async call<T>(method: string, path: string, body?: unknown): Promise<T> {
+  // `quiet`: a refusal is only thrown (a panel that shows it itself), not told to onError.
+  async call<T>(method: string, path: string, body?: unknown, opts: { quiet?: boolean } = {}): Promise<T> {
     const headers: Record<string, string> = { "X-Nfnav-Client": this.clientId };
     if (body !== undefined) headers["Content-Type"] = "application/json";
     const init: RequestInit = { method, headers };
@@ -38,7 +39,7 @@ export class Api {
       } catch {
         // keep the status text
       }
-      this.onError(detail);
+      if (!opts.quiet) this.onError(detail);
       throw new ApiError(r.status, detail);
     }
     return (await r.json()) as T;

@@ -44,6 +44,53 @@ export interface BehavioursOut {
   behaviours: BehaviourOut[];
 }
 
+export interface CalibrationAcceptOut {
+  type?: "calibration_accepted";
+  flags: string;
+  hard_iron_ut: number[];
+  soft_iron: number[][];
+  stored: string;
+  calibration: CalibrationOut;
+}
+
+export interface CalibrationFitOut {
+  kind: "planar" | "3d";
+  hard_iron_ut: number[];
+  soft_iron: number[][];
+  semi_axes_ut: number[];
+  major_axis_deg: number;
+  axis_ratio: number;
+  field_ut: number;
+  rms_error_ut: number;
+  turn_deg: number;
+  n_samples: number;
+  passed: boolean;
+}
+
+export interface CalibrationOut {
+  type?: "calibration";
+  state: "idle" | "collecting" | "fitted" | "refused" | "accepted" | "cancelled";
+  drive: boolean;
+  reason: string;
+  reason_code: string | null;
+  progress: number;
+  elapsed_s: number;
+  n_readings: number;
+  readings_ut: number[][];
+  corrected_ut: number[][];
+  fit: CalibrationFitOut | null;
+  in_use_hard_iron_ut: number[];
+  in_use_soft_iron: number[][];
+  flags: string;
+  stored: string;
+}
+
+export interface CalibrationStartIn {
+  drive?: boolean;
+  turn_rate_deg_s?: number;
+  turns?: number;
+}
+
 export interface CommandOut {
   speed_mps: number;
   turn_rate_radps: number;
@@ -68,6 +115,11 @@ export interface DeltaMsg {
   changes: Record<string, unknown>;
 }
 
+export interface DemoIn {
+  type?: "demo";
+  behaviour: string;
+}
+
 export interface ErrorOut {
   type?: "error";
   detail: string;
@@ -90,6 +142,21 @@ export interface GoalIn {
   x_m: number;
   y_m: number;
   name?: string;
+}
+
+export interface HeatmapOut {
+  type?: "survey_heatmap";
+  x0_m: number;
+  y0_m: number;
+  cell_m: number;
+  rows: number;
+  cols: number;
+  bound_m: number[];
+  max_bound_m: number;
+  mean_bound_m: number;
+  aps: SurveyTruthAp[];
+  candidate: SurveyTruthAp | null;
+  compute_ms: number;
 }
 
 export interface HubLinkOut {
@@ -150,6 +217,11 @@ export interface LinkOut {
   hub: HubLinkOut | null;
 }
 
+export interface LocaliserNoiseDefaultsOut {
+  type?: "localiser_noise_defaults";
+  noises: Record<string, number | number[]>;
+}
+
 export interface LocaliserNoiseIn {
   type?: "localiser_noise";
   version: number;
@@ -181,6 +253,11 @@ export interface MapSummary {
   builtin: boolean;
   obstacles: number;
   description?: string;
+}
+
+export interface MembershipDefaultsOut {
+  type?: "membership_defaults";
+  terms: Record<string, Record<string, Record<string, TermSpec>>>;
 }
 
 export interface MembershipIn {
@@ -262,6 +339,20 @@ export interface ParamsOut {
   nav: Record<string, number | string | boolean>;
 }
 
+export interface ParamsSaveIn {
+  type?: "params_save";
+  name: string;
+  overwrite?: boolean;
+}
+
+export interface ParamsSaveOut {
+  type?: "params_save";
+  name: string;
+  version: number;
+  path: string | null;
+  params: Record<string, unknown>;
+}
+
 export interface PlanOut {
   planner: string;
   status: string;
@@ -316,6 +407,9 @@ export interface RecordOut {
   elapsed_s: number | null;
   error: string;
   last_file: string | null;
+  demo_for: string | null;
+  demo_by: string | null;
+  demo_behaviours: string[];
   foxglove_url: string | null;
   control_thread_us_median: number | null;
   control_thread_us_p99: number | null;
@@ -334,6 +428,8 @@ export interface RecordStatus {
   elapsed_s: number | null;
   error: string;
   last_file: string | null;
+  demo_for: string | null;
+  demo_by: string | null;
 }
 
 export interface RecordingList {
@@ -423,12 +519,58 @@ export interface RmseOut {
   after: (number | null)[];
 }
 
+export interface RunGoal {
+  name: string;
+  x_m: number;
+  y_m: number;
+}
+
+export interface RunList {
+  runs: RunRecord[];
+  total: number;
+}
+
 export interface RunOut {
   type?: "run";
   run_state: "idle" | "running" | "paused" | "finished";
   mode: string;
   time_s: number;
   speed: string;
+}
+
+export interface RunRecord {
+  id: number;
+  started_utc: string;
+  ended_utc: string;
+  map: string;
+  robot: string;
+  controller: string;
+  planner: string;
+  result: "reached" | "stopped" | "collision" | "reset" | "map_changed" | "fault" | "link_lost" | "shutdown";
+  reason: string;
+  time_s: number;
+  path_length_m: number;
+  collisions: number;
+  escapes: number;
+  start: RunStart;
+  goal: RunGoal | null;
+  params_version: number;
+  recording: string | null;
+  series: RunSeries;
+}
+
+export interface RunSeries {
+  t_s: number[];
+  speed_mps: number[];
+  x_m: number[];
+  y_m: number[];
+}
+
+export interface RunStart {
+  name: string;
+  x_m: number;
+  y_m: number;
+  heading_rad: number;
 }
 
 export interface SessionOut {
@@ -509,7 +651,77 @@ export interface StateOut {
   map_version: number;
   lease: LeaseState;
   record: RecordStatus;
+  last_run: RunRecord | null;
   replay: ReplayState | null;
+}
+
+export interface SuggestOut {
+  type?: "survey_suggest";
+  x_m: number;
+  y_m: number;
+  mean_bound_m: number;
+  base_mean_bound_m: number;
+  ap: SurveyTruthAp;
+  candidates: number;
+  compute_ms: number;
+}
+
+export interface SurveyApFit {
+  name: string;
+  x_m: number;
+  y_m: number;
+  p0_dbm: number;
+  gamma: number;
+  sigma_db: number;
+  n_samples: number;
+  min_distance_m: number;
+  max_distance_m: number;
+  p0_se_db: number | null;
+  gamma_se: number | null;
+}
+
+export interface SurveyOut {
+  type?: "survey";
+  active: boolean;
+  source: "sim" | "hub" | null;
+  pose_source: "true" | "estimate" | null;
+  map: string | null;
+  started_s: number | null;
+  elapsed_s: number;
+  n_samples: number;
+  counts: Record<string, number>;
+  fits: SurveyApFit[];
+  wall_loss_db: number | null;
+  wall_loss_se_db: number | null;
+  skipped: SurveySkip[];
+  truth: SurveyTruth | null;
+  plot: SurveyPlotAp[];
+  saved: boolean;
+}
+
+export interface SurveyPlotAp {
+  name: string;
+  distance_m: number[];
+  rssi_dbm: number[];
+}
+
+export interface SurveySkip {
+  ap: string;
+  reason: string;
+}
+
+export interface SurveyTruth {
+  aps: SurveyTruthAp[];
+  wall_loss_db: number;
+}
+
+export interface SurveyTruthAp {
+  name: string;
+  x_m: number;
+  y_m: number;
+  p0_dbm: number;
+  gamma: number;
+  sigma_db: number;
 }
 
 export interface TeleopIn {

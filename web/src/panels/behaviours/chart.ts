@@ -4,9 +4,9 @@
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
 import type { TermCurveOut } from "../../generated/api";
+import { termColor as color } from "../../core/membership";
+import { membershipOptions } from "../../core/membership_plot";
 import { el } from "../../core/panel";
-
-const COLORS = ["#e63946", "#2a9d8f", "#1d3557", "#f4a261", "#6a4c93", "#8ab17d", "#b5838d", "#457b9d"];
 
 export interface ChartSpec {
   input: string;
@@ -30,21 +30,11 @@ export function membershipChart(spec: ChartSpec): Chart {
     "data-learned-curves": String(learned.length),
     "data-learned-set": spec.learnedName ?? "",
   });
-  const color = (i: number): string => COLORS[i % COLORS.length] ?? "#000";
   const series: uPlot.Series[] = [{ label: spec.input }];
   spec.hand.forEach((t, i) => series.push({ label: `${t.label} hand-tuned`, stroke: color(i), width: 1.5, dash: [6, 4] }));
   learned.forEach((t, i) => series.push({ label: `${t.label} ${spec.learnedName ?? "learned"}`, stroke: color(i), width: 2 }));
   const data = [spec.x, ...spec.hand.map((t) => t.mu), ...learned.map((t) => t.mu)] as uPlot.AlignedData;
-  const opts: uPlot.Options = {
-    title: spec.input,
-    width: 380,
-    height: 120,
-    scales: { x: { time: false }, y: { range: [0, 1.05] } },
-    legend: { show: false },
-    cursor: { show: false },
-    series,
-  };
-  const plot = new uPlot(opts, data, box);
+  const plot = new uPlot(membershipOptions(spec.input, series), data, box);
   const key = el("div", { class: "readout beh-key" });
   spec.hand.forEach((t, i) => {
     const item = el("span", {}, `${t.label} `);

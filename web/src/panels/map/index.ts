@@ -1,11 +1,14 @@
 // The map: obstacles, grid heat map, robot, sonar, laser scan, trails, the planner's path
 // and carrot, start, goal, access points; in a replay the recorded path up to the time shown
 // and a second recording's path and pose, with a legend (./replay.ts).
-// Drag with the pan tool (or the middle button) to pan, wheel to zoom; other tools go to the
+// Drag with the pan tool (or the middle button) to pan, wheel to zoom (about the cursor; about
+// the robot when following, see ./instrument.ts); other tools go to the
 // editor's pointer handler in world metres.
 import type { ReplayPathOut, TrajectoryOut } from "../../generated/api";
 import { el, type Panel, type View } from "../../core/panel";
+import { mountInstrument } from "./instrument";
 import { drawLaser } from "./laser";
+import { drawHeatmap, mountHeatmap } from "./heatmap";
 import { drawGoal, drawGrid, drawPreview, drawRobot, drawTrail, drawWorld, toWorld } from "./layers";
 import { drawPlan } from "./plan";
 import { replaySummary } from "../replay/summary";
@@ -32,6 +35,14 @@ export const mapPanel: Panel = (ctx) => {
     view.cy = (b.ymin + b.ymax) / 2;
     view.scale = 0.95 * Math.min(canvas.width / (b.xmax - b.xmin), canvas.height / (b.ymax - b.ymin));
   };
+  // Scale bar, metric grid, cursor readout, follow, fit and minimap (./instrument.ts).
+  const instrument = mountInstrument(ctx, canvas, view, {
+    fit: () => {
+      fit();
+      schedule();
+    },
+    schedule: () => schedule(),
+  });
 
   const draw = (): void => {
     raf = 0;
@@ -48,6 +59,7 @@ export const mapPanel: Panel = (ctx) => {
       fit();
       fitted = s.world.name;
     }
+    instrument.follow(s);
     if (s.grid && s.grid.cells !== countedGrid) {
       // Occupied cells, for tests and the curious: the heat map's content as a number.
       countedGrid = s.grid.cells;
@@ -78,6 +90,8 @@ export const mapPanel: Panel = (ctx) => {
     g.fillStyle = "#f7f7f2";
     g.fillRect(0, 0, w, h);
     drawGrid(g, view, w, h, s.grid);
+    instrument.drawUnder(g, w, h);
+    canvas.dataset["heatCells"] = String(drawHeatmap(g, view, w, h)); // the WiFi survey's layer
     if (s.world) drawWorld(g, view, w, h, s.world);
     drawTrail(g, view, w, h, s.odomTrail, "#a8a29e");
     if (replay !== null && s.state) {
@@ -97,6 +111,7 @@ export const mapPanel: Panel = (ctx) => {
       drawRobot(g, view, w, h, s.state);
     }
     drawPreview(g, view, w, h, ctx.mapPointer.preview);
+    instrument.drawOver(s, w, h);
     dirty = false;
   };
 
@@ -123,6 +138,7 @@ export const mapPanel: Panel = (ctx) => {
       view.cx -= (ev.clientX - panFrom[0]) / view.scale;
       view.cy += (ev.clientY - panFrom[1]) / view.scale;
       panFrom = [ev.clientX, ev.clientY];
+      instrument.panned();
       schedule();
       return;
     }
@@ -141,17 +157,21 @@ export const mapPanel: Panel = (ctx) => {
     "wheel",
     (ev) => {
       ev.preventDefault();
-      view.scale *= Math.exp(-ev.deltaY * 0.001);
+      const r = canvas.getBoundingClientRect();
+      instrument.zoomAt(Math.exp(-ev.deltaY * 0.001), ev.clientX - r.left, ev.clientY - r.top);
       schedule();
     },
     { passive: false },
   );
   const unsub = ctx.store.subscribe(schedule);
+  const unmountHeat = mountHeatmap(canvas, view, () => schedule());
   window.addEventListener("resize", schedule);
   schedule();
   void dirty;
   return () => {
     unsub();
+    unmountHeat();
+    instrument.dispose();
     window.removeEventListener("resize", schedule);
     canvas.remove();
   };

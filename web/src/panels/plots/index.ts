@@ -1,6 +1,7 @@
 // Time series with uPlot: roll/pitch/yaw (estimated vs true), steering and speed, step time.
 // In a replay with a second recording (state.replay.others), its yaw and speed are overlaid
 // on the first two plots; the plots are made with the first state, when that is known.
+// The legends give each value with its unit: the newest, or the one under the cursor.
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
 import type { StateOut } from "../../generated/api";
@@ -14,6 +15,8 @@ interface Series {
   id: string;
   labels: string[];
   colors: string[];
+  units: string[]; // per label, as the legend writes it after the value
+  digits: number; // decimals in the legend
 }
 
 const deg = (r: number | null | undefined): number | null => (r === null || r === undefined ? null : (r * 180) / Math.PI);
@@ -22,20 +25,25 @@ const deg = (r: number | null | undefined): number | null => (r === null || r ==
 function plotsFor(other: string | null): Series[] {
   const extra = (label: string): string[] => (other === null ? [] : [`${label} · ${other}`]);
   const extraColour = other === null ? [] : [OTHER_COLOUR];
+  const extraUnit = (unit: string): string[] => (other === null ? [] : [unit]);
   return [
     {
       title: "attitude (deg)",
       id: "plot-euler",
       labels: ["roll", "pitch", "yaw", "yaw est", ...extra("yaw")],
       colors: ["#e63946", "#2a9d8f", "#1d3557", "#f4a261", ...extraColour],
+      units: ["°", "°", "°", "°", ...extraUnit("°")],
+      digits: 2,
     },
     {
       title: "steering (deg), speed (m/s)",
       id: "plot-drive",
       labels: ["steering", "speed", ...extra("speed")],
       colors: ["#6a4c93", "#2a9d8f", ...extraColour],
+      units: ["°", " m/s", ...extraUnit(" m/s")],
+      digits: 2,
     },
-    { title: "navigator step (µs)", id: "plot-step", labels: ["step"], colors: ["#555"] },
+    { title: "navigator step (µs)", id: "plot-step", labels: ["step"], colors: ["#555"], units: [" µs"], digits: 0 },
   ];
 }
 
@@ -54,6 +62,17 @@ function rowsOf(st: StateOut, withOther: boolean): (number | null)[][] {
     [deg(st.command.steering_rad ?? st.command.turn_rate_radps), st.speed_mps, ...(withOther ? [o?.speed_mps ?? null] : [])],
     [st.loop.step_time_us],
   ];
+}
+
+// A legend value: the number with its unit, "--" where the series has no sample.
+function withUnit(unit: string, digits: number): (u: uPlot, v: number | null) => string {
+  return (_u, v) => (v === null || v === undefined || !Number.isFinite(v) ? "--" : `${v.toFixed(digits)}${unit}`);
+}
+
+// The legend at the newest sample (the cursor is off the plot).
+function showLatest(u: uPlot): void {
+  const n = u.data[0]?.length ?? 0;
+  if (n > 0) u.setLegend({ idx: n - 1 });
 }
 
 function shortName(file: string): string {
@@ -80,7 +99,19 @@ export const plotsPanel: Panel = (ctx) => {
         height: 130,
         scales: { x: { time: false } },
         legend: { show: true },
-        series: [{ label: "t (s)" }, ...p.labels.map((label, k) => ({ label, stroke: p.colors[k] ?? "#000" }))],
+        series: [
+          { label: "t", value: withUnit(" s", 1) },
+          ...p.labels.map((label, k) => ({ label, stroke: p.colors[k] ?? "#000", value: withUnit(p.units[k] ?? "", p.digits) })),
+        ],
+        // uPlot's legend shows the values under the cursor, and "--" with no cursor over the
+        // plot: away from it, show the newest sample instead.
+        hooks: {
+          setCursor: [
+            (u: uPlot) => {
+              if (u.cursor.idx == null) showLatest(u);
+            },
+          ],
+        },
       };
       return { box, plot: new uPlot(opts, data[i] as uPlot.AlignedData, box) };
     });
@@ -105,6 +136,7 @@ export const plotsPanel: Panel = (ctx) => {
     lastDraw = now;
     plots.forEach((p, i) => {
       p.plot.setData(data[i] as uPlot.AlignedData);
+      if (p.plot.cursor.idx == null) showLatest(p.plot);
       p.box.dataset["points"] = String(data[i]?.[0]?.length ?? 0);
     });
   });

@@ -1,5 +1,5 @@
 // Run controls: start, pause, step, reset, speed, controller, planner; and the recording.
-import type { PlannerOut, RecordStatus } from "../../generated/api";
+import type { PlannerOut, RecordOut, RecordStatus } from "../../generated/api";
 import { el, type Panel } from "../../core/panel";
 
 export const runPanel: Panel = (ctx) => {
@@ -55,7 +55,31 @@ export const runPanel: Panel = (ctx) => {
   const recLink = el("a", { id: "run-record-link", class: "readout" });
   recLink.hidden = true;
   const recError = el("div", { class: "readout error", id: "run-record-error" });
-  recBar.append(record, recLine, recLink);
+  // Demonstrations (while recording): "demo for" a behaviour marks, in the recording, that
+  // from now on the operator drives (teleop) to show that behaviour, until "End demo";
+  // nfnav train learns from those cycles. The select gives the keyboard back once chosen
+  // (teleop ignores keys aimed at a select).
+  const demoBox = el("span", { class: "record-demo", id: "run-demo" });
+  const demoFor = el("select", { id: "run-demo-for", title: "the behaviour the operator demonstrates (teleop)" });
+  const demoButton = el("button", { id: "run-demo-toggle", title: "mark the demonstration's start (or end) in the recording" }, "▶ Start demo");
+  demoBox.append(el("label", { for: "run-demo-for" }, "demo for:"), demoFor, demoButton);
+  demoBox.hidden = true;
+  let demoing: string | null = null;
+  const markDemo = (behaviour: string): void => ctx.api.send("POST", "/api/record/demo", { behaviour });
+  demoFor.onchange = () => {
+    demoFor.blur();
+    if (demoing !== null && demoFor.value !== demoing) markDemo(demoFor.value); // switch behaviour
+  };
+  demoButton.onclick = () => {
+    demoButton.blur();
+    if (demoing !== null) markDemo("end");
+    else if (demoFor.value) markDemo(demoFor.value);
+  };
+  ctx.api
+    .call<RecordOut>("GET", "/api/record")
+    .then((r) => demoFor.replaceChildren(...r.demo_behaviours.map((n) => el("option", { value: n }, behaviourWords(n)))))
+    .catch(() => undefined);
+  recBar.append(record, demoBox, recLine, recLink);
   ctx.root.append(h, bar, line, recBar, recError);
   // The state comes with each cycle: between two (paused) the clock runs on here.
   let shown: { status: RecordStatus; at: number } | null = null;
@@ -66,7 +90,8 @@ export const runPanel: Panel = (ctx) => {
       return;
     }
     const elapsed = (r.elapsed_s ?? 0) + (performance.now() - (shown?.at ?? 0)) / 1000;
-    const extra = `${r.auto ? " · every run" : ""}${r.dropped_frames ? ` · ${r.dropped_frames} frames dropped` : ""}`;
+    const demo = r.demo_for ? ` · demo: ${behaviourWords(r.demo_for)}${r.demo_by ? ` (${r.demo_by})` : ""}` : "";
+    const extra = `${demo}${r.auto ? " · every run" : ""}${r.dropped_frames ? ` · ${r.dropped_frames} frames dropped` : ""}`;
     recLine.textContent = `REC ${clock(elapsed)} · ${size(r.bytes)}${extra}`;
   };
   const ticker = window.setInterval(recText, 500);
@@ -74,6 +99,12 @@ export const runPanel: Panel = (ctx) => {
     recording = r.recording;
     record.textContent = r.recording ? "■ Stop recording" : "● Record";
     record.classList.toggle("active", r.recording);
+    demoing = r.recording ? r.demo_for : null;
+    demoBox.hidden = !r.recording;
+    demoFor.disabled = demoButton.disabled = !r.recording;
+    demoButton.textContent = demoing !== null ? "■ End demo" : "▶ Start demo";
+    demoButton.classList.toggle("active", demoing !== null);
+    if (demoing !== null && document.activeElement !== demoFor && demoFor.value !== demoing) demoFor.value = demoing;
     shown = { status: r, at: performance.now() };
     recText();
     const last = r.last_file;
@@ -122,6 +153,11 @@ export const runPanel: Panel = (ctx) => {
     ctx.root.replaceChildren();
   };
 };
+
+// A behaviour network's name in words: "wall_following_left" -> "wall following left".
+function behaviourWords(name: string): string {
+  return name === "goal_seeking_fr" ? "goal seeking (forward and reverse)" : name.replaceAll("_", " ");
+}
 
 // 83 s -> "1:23"; an hour and more -> "1:02:03".
 function clock(seconds: number): string {
