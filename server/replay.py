@@ -307,6 +307,12 @@ class ReplaySource:
             self._state_cache = (self.seq, clean)
             return clean
 
+    def ready_snapshot(self) -> tuple[dict[str, object], GridFrame | None]:
+        """The shown state and grid: the clock and the controls run on the event loop, so
+        the lock is never held by another thread for long."""
+        with self.lock:
+            return self.state(), self.grid_frame()
+
     def grid_frame(self) -> GridFrame | None:
         """The recorded certainty grid at the cycle shown (None: the recording has none)."""
         with self.lock:

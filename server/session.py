@@ -1189,6 +1189,16 @@ class RobotSession:
         self._state_locked()
         self._grid_frame_locked()
 
+    def ready_snapshot(self) -> tuple[dict[str, object], GridFrame | None] | None:
+        """The newest state and grid when the control thread has built both for the same
+        ``seq`` (paced and watched, :meth:`_cache_views`), without the lock; else ``None``."""
+        self._views_read_s = time.monotonic()
+        seq = self.seq
+        state, grid = self._state_cache, self._grid_cache  # tuples replaced, never changed
+        if state is None or grid is None or state[0] != seq or grid[0] != seq:
+            return None
+        return state[1], grid[1]
+
     def grid_frame(self) -> GridFrame | None:
         """The certainty grid as sent to viewers, cached per ``seq`` (read, never changed).
         The newest one is returned without the lock when it is built already."""

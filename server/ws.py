@@ -136,10 +136,19 @@ def _seq(state: dict[str, object]) -> int:
     return int(str(state["seq"]))
 
 
-def _snapshot(session: StreamSource) -> tuple[dict[str, object], GridFrame | None]:
-    """The state and the grid of the same cycle (the control thread runs beside us)."""
+def _locked_snapshot(session: StreamSource) -> tuple[dict[str, object], GridFrame | None]:
     with session.lock:
         return session.state(), session.grid_frame()
+
+
+async def _snapshot(session: StreamSource) -> tuple[dict[str, object], GridFrame | None]:
+    """The state and the grid of the same cycle (the control thread runs beside us). Built
+    already, they are read at once; otherwise under the session's lock in a worker thread,
+    so the event loop (every other viewer) never waits for a control cycle to end."""
+    ready = session.ready_snapshot()
+    if ready is not None:
+        return ready
+    return await asyncio.to_thread(_locked_snapshot, session)
 
 
 class _Flow:
@@ -189,7 +198,7 @@ def acknowledged_seq(message: str | bytes) -> int | None:
 async def _sender(ws: WebSocket, session: StreamSource, rate_hz: float, flow: _Flow) -> None:
     period = 1.0 / rate_hz
     fanout = _fanouts.setdefault(session, _Fanout())
-    state, grid = _snapshot(session)
+    state, grid = await _snapshot(session)
     await ws.send_text(
         json.dumps(
             {
@@ -215,7 +224,7 @@ async def _sender(ws: WebSocket, session: StreamSource, rate_hz: float, flow: _F
         wait = last_sent + period - time.monotonic()
         if wait > 0:
             await asyncio.sleep(wait)
-        state, grid = _snapshot(session)
+        state, grid = await _snapshot(session)
         if state["seq"] == last_state["seq"]:
             continue
         if session.map_version != last_map:

@@ -53,7 +53,7 @@ async def get_lease(session: SessionDep, client: ClientId) -> LeaseOut:
 
 
 @router.post("", dependencies=_LIMITED, responses=errors(400, 409, 413, 422, 429))
-async def acquire(
+def acquire(
     body: LeaseIn, session: SessionDep, settings: SettingsDep, client: ClientId, token: Token
 ) -> LeaseOut:
     _check_token(settings, token)
@@ -70,7 +70,7 @@ async def acquire(
 
 
 @router.post("/takeover", dependencies=_LIMITED, responses=errors(400, 413, 422, 429))
-async def take_over(
+def take_over(
     body: LeaseIn, session: SessionDep, settings: SettingsDep, client: ClientId, token: Token
 ) -> LeaseOut:
     _check_token(settings, token)
@@ -82,7 +82,7 @@ async def take_over(
 
 
 @router.delete("", dependencies=_LIMITED, responses=errors(409, 422, 429))
-async def release(session: SessionDep, client: ClientId) -> LeaseOut:
+def release(session: SessionDep, client: ClientId) -> LeaseOut:
     who = session.lease.holder_name
     if not session.lease.release(client):
         raise ControlDenied("you do not hold the lease, so there is nothing to release", 409)

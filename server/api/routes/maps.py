@@ -62,7 +62,7 @@ async def get_map(name: str, store: StoreDep) -> dict[str, object]:
 
 
 @router.post("/{name}", status_code=201, responses={201: _THEN_LOAD, **errors(400, 409, 413, 422)})
-async def create_map(
+def create_map(
     name: str, document: Annotated[dict[str, object], Body()], store: StoreDep, _c: Controller
 ) -> Ok:
     store.put(name, _parse(document, name), create=True)
@@ -70,7 +70,7 @@ async def create_map(
 
 
 @router.put("/{name}", responses=errors(400, 409, 413, 422))
-async def replace_map(
+def replace_map(
     name: str, document: Annotated[dict[str, object], Body()], store: StoreDep, _c: Controller
 ) -> Ok:
     store.put(name, _parse(document, name), create=False)
@@ -78,7 +78,7 @@ async def replace_map(
 
 
 @router.delete("/{name}", responses=errors(404, 409, 422))
-async def delete_map(name: str, store: StoreDep, _c: Controller) -> Ok:
+def delete_map(name: str, store: StoreDep, _c: Controller) -> Ok:
     store.delete(name)
     return Ok(message=f"map {name!r} deleted")
 
@@ -86,7 +86,7 @@ async def delete_map(name: str, store: StoreDep, _c: Controller) -> Ok:
 @router.post(
     "/{name}/import", status_code=201, responses={201: _THEN_LOAD, **errors(409, 413, 422)}
 )
-async def import_map(
+def import_map(
     name: str,
     data: Annotated[bytes, Body(media_type="application/octet-stream")],
     store: StoreDep,
@@ -124,7 +124,7 @@ async def export_map(name: str, store: StoreDep) -> Response:
     dependencies=[LiveOnly],
     responses={200: _THEN_START, **errors(404, 409, 422)},
 )
-async def load_into_session(name: str, store: StoreDep, session: SessionDep, who: Actor) -> Ok:
+def load_into_session(name: str, store: StoreDep, session: SessionDep, who: Actor) -> Ok:
     """Make ``name`` the live map (a fresh run at its first start)."""
     m, _b = store.get(name)
     session.load_map(m, who=who)
@@ -132,7 +132,7 @@ async def load_into_session(name: str, store: StoreDep, session: SessionDep, who
 
 
 @router.post("/current/save", responses=errors(409, 422))
-async def save_current(
+def save_current(
     store: StoreDep, session: SessionDep, _c: Controller, name: str | None = None
 ) -> Ok:
     """Save the live map (with its edits) under ``name`` (default: its own name)."""

@@ -36,13 +36,13 @@ async def get_mode(session: SessionDep) -> ModeOut:
 
 
 @router.put("/mode", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
-async def put_mode(body: ModeIn, session: SessionDep, who: Actor) -> ModeOut:
+def put_mode(body: ModeIn, session: SessionDep, who: Actor) -> ModeOut:
     session.set_mode(body.mode, who=who)
     return mode_out(session)
 
 
 @router.post("/teleop", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
-async def teleop(body: TeleopIn, session: SessionDep, who: Actor) -> TeleopOut:
+def teleop(body: TeleopIn, session: SessionDep, who: Actor) -> TeleopOut:
     """One teleop command; send one at least every deadman period or the robot stops."""
     cmd = session.teleop(body.speed_mps, body.turn_rate_radps, who=who)
     return TeleopOut(
@@ -58,7 +58,7 @@ async def get_controller(session: SessionDep) -> ControllerOut:
 
 
 @router.put("/controller", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
-async def put_controller(body: ControllerIn, session: SessionDep, who: Actor) -> ControllerOut:
+def put_controller(body: ControllerIn, session: SessionDep, who: Actor) -> ControllerOut:
     session.set_controller(body.name, who=who)
     return ControllerOut(name=session.controller, available=controller_names())
 
@@ -69,7 +69,7 @@ async def get_planner(session: SessionDep) -> PlannerOut:
 
 
 @router.put("/planner", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
-async def put_planner(body: PlannerIn, session: SessionDep, who: Actor) -> PlannerOut:
+def put_planner(body: PlannerIn, session: SessionDep, who: Actor) -> PlannerOut:
     """Switch the planning layer live: none (BBFH alone), grid (plan on what the sonars
     saw) or map (the loaded map plus what they see)."""
     session.set_planner(body.planner, who=who)

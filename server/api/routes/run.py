@@ -32,33 +32,33 @@ async def get_run(session: SessionDep) -> RunOut:
 @router.post(
     "/start", operation_id="start_run", dependencies=[LiveOnly], responses=errors(409, 422)
 )
-async def start(session: SessionDep, who: Actor) -> RunOut:
+def start(session: SessionDep, who: Actor) -> RunOut:
     """Run the loop; in mode stop this also switches to auto (the navigator drives)."""
     session.start_run(who=who)
     return run_out(session)
 
 
 @router.post("/pause", dependencies=[LiveOnly], responses=errors(409, 422))
-async def pause(session: SessionDep, who: Actor) -> RunOut:
+def pause(session: SessionDep, who: Actor) -> RunOut:
     session.pause(who=who)
     return run_out(session)
 
 
 @router.post("/step", dependencies=[LiveOnly], responses=errors(409, 422))
-async def step(session: SessionDep, who: Actor) -> RunOut:
+def step(session: SessionDep, who: Actor) -> RunOut:
     """One control cycle while paused or idle."""
     session.step_once(who=who)
     return run_out(session)
 
 
 @router.post("/reset", dependencies=[LiveOnly], responses=errors(409, 422))
-async def reset(session: SessionDep, who: Actor) -> RunOut:
+def reset(session: SessionDep, who: Actor) -> RunOut:
     session.reset(who=who)
     return run_out(session)
 
 
 @router.put("/speed", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
-async def set_speed(body: SpeedIn, session: SessionDep, who: Actor) -> RunOut:
+def set_speed(body: SpeedIn, session: SessionDep, who: Actor) -> RunOut:
     try:
         session.set_speed(parse_speed(body.speed), who=who)
     except SettingsError as exc:
@@ -67,14 +67,14 @@ async def set_speed(body: SpeedIn, session: SessionDep, who: Actor) -> RunOut:
 
 
 @router.post("/stop")
-async def stop(session: SessionDep, who: Caller) -> RunOut:
+def stop(session: SessionDep, who: Caller) -> RunOut:
     """Stop the robot now. Needs no token or lease: stop always wins."""
     session.stop(who=who)
     return run_out(session)
 
 
 @router.post("/estop")
-async def estop(session: SessionDep, who: Caller) -> RunOut:
+def estop(session: SessionDep, who: Caller) -> RunOut:
     """Emergency stop: mode stop and the run paused. Needs no token or lease."""
     session.estop(who=who)
     return run_out(session)

@@ -50,7 +50,7 @@ async def get_world(session: SessionDep) -> dict[str, object]:
 @router.post(
     "/obstacles", status_code=201, dependencies=_EDIT, responses=errors(400, 409, 413, 422)
 )
-async def add_obstacle(body: ObstacleIn, session: SessionDep, who: Actor) -> ObstacleOut:
+def add_obstacle(body: ObstacleIn, session: SessionDep, who: Actor) -> ObstacleOut:
     taken = {o.id for o in session.map.obstacles}
     if body.id and body.id in taken:
         raise InvalidInputError(f"obstacle id {body.id!r} is taken: leave id empty for a new one")
@@ -66,7 +66,7 @@ async def add_obstacle(body: ObstacleIn, session: SessionDep, who: Actor) -> Obs
     dependencies=_EDIT,
     responses=errors(400, 404, 409, 413, 422),
 )
-async def move_obstacle(
+def move_obstacle(
     obstacle_id: str, body: MoveIn, session: SessionDep, who: Actor
 ) -> ObstacleOut:
     old = _find(session, obstacle_id)
@@ -78,7 +78,7 @@ async def move_obstacle(
 
 
 @router.delete("/obstacles/{obstacle_id}", dependencies=_EDIT, responses=errors(404, 409, 422))
-async def delete_obstacle(obstacle_id: str, session: SessionDep, who: Actor) -> ObstacleOut:
+def delete_obstacle(obstacle_id: str, session: SessionDep, who: Actor) -> ObstacleOut:
     old = _find(session, obstacle_id)
     obstacles = tuple(o for o in session.map.obstacles if o.id != obstacle_id)
     session.set_map(
@@ -88,7 +88,7 @@ async def delete_obstacle(obstacle_id: str, session: SessionDep, who: Actor) -> 
 
 
 @router.put("/start", dependencies=_EDIT, responses=errors(400, 409, 413, 422))
-async def set_start(body: StartIn, session: SessionDep, who: Actor) -> dict[str, object]:
+def set_start(body: StartIn, session: SessionDep, who: Actor) -> dict[str, object]:
     start = StartPose(body.name, body.x_m, body.y_m, body.heading_rad)
     _checked(session.map.with_start(start))
     session.set_start(start, who=who)
@@ -100,7 +100,7 @@ def _when(session: RobotSession) -> str:
 
 
 @router.put("/goal", dependencies=_EDIT, responses=errors(400, 409, 413, 422))
-async def set_goal(body: GoalIn, session: SessionDep, who: Actor) -> dict[str, object]:
+def set_goal(body: GoalIn, session: SessionDep, who: Actor) -> dict[str, object]:
     new = _checked(session.map.with_goal(Goal(body.name, body.x_m, body.y_m)))
     # The goal named first is the one the session drives to.
     others = tuple(g for g in new.goals if g.name != body.name)
@@ -113,7 +113,7 @@ async def set_goal(body: GoalIn, session: SessionDep, who: Actor) -> dict[str, o
 @router.post(
     "/access_points", status_code=201, dependencies=_EDIT, responses=errors(400, 409, 413, 422)
 )
-async def add_access_point(
+def add_access_point(
     body: AccessPointIn, session: SessionDep, who: Actor
 ) -> dict[str, object]:
     ap = AccessPoint(body.name, body.x_m, body.y_m, body.p0_dbm, body.gamma, body.sigma_db)
