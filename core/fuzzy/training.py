@@ -43,6 +43,7 @@ loss after re-fitting the consequents is lower. The thesis trains by steepest de
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -247,29 +248,49 @@ def _bold_driver(
 ) -> tuple[TSNetwork, list[float]]:
     """Steepest descent whose step grows after a success and shrinks after a failure."""
     scale = 2.0 / yb.size
-    current = net
-    w_bar, f, out = _compiled.forward(current.compiled, xb)
-    loss = _loss(out, yb)
-    if not math.isfinite(loss):
-        raise TrainingDivergedError(f"{net.name}: the starting loss is {loss}")
-    history = [loss]
+    fit = _Fit.of(net, xb, yb)
+    if not math.isfinite(fit.loss):
+        raise TrainingDivergedError(f"{net.name}: the starting loss is {fit.loss}")
+    history = [fit.loss]
     rate = learning_rate
     for _ in range(epochs):
         premise, consequent = _step(
-            current, xb, out - yb, w_bar, f, out, rate * scale, train_premise, train_consequent
-        )
+            fit.net, xb, fit.out - yb, fit.w_bar, fit.f, fit.out, rate * scale, train_premise,
+            train_consequent,
+        )  # fmt: skip
         accepted = False
         ordered = not keep_order or _same_order(net, premise)
         if ordered and np.isfinite(premise).all() and np.isfinite(consequent).all():
-            candidate = current.with_parameters(premise, consequent)
-            c_w, c_f, c_out = _compiled.forward(candidate.compiled, xb)
-            c_loss = _loss(c_out, yb)
-            if math.isfinite(c_loss) and c_loss < loss:
-                current, w_bar, f, out, loss = candidate, c_w, c_f, c_out, c_loss
-                accepted = True
+            accepted = fit.offer(fit.net.with_parameters(premise, consequent), xb, yb)
         rate = rate * grow if accepted else rate * shrink
-        history.append(loss)
-    return current, history
+        history.append(fit.loss)
+    return fit.net, history
+
+
+@dataclass(slots=True)
+class _Fit:
+    """The network being trained and its forward pass over the batch (bold driver's state)."""
+
+    net: TSNetwork
+    w_bar: FloatArray
+    f: FloatArray
+    out: FloatArray
+    loss: float
+
+    @classmethod
+    def of(cls, net: TSNetwork, xb: FloatArray, yb: FloatArray) -> _Fit:
+        w_bar, f, out = _compiled.forward(net.compiled, xb)
+        return cls(net, w_bar, f, out, _loss(out, yb))
+
+    def offer(self, candidate: TSNetwork, xb: FloatArray, yb: FloatArray) -> bool:
+        """Take ``candidate`` if its loss is finite and lower; whether it was taken."""
+        tried = _Fit.of(candidate, xb, yb)
+        if not (math.isfinite(tried.loss) and tried.loss < self.loss):
+            return False
+        self.net, self.w_bar, self.f, self.out, self.loss = (
+            tried.net, tried.w_bar, tried.f, tried.out, tried.loss
+        )  # fmt: skip
+        return True
 
 
 def _centre_order(net: TSNetwork, premise: FloatArray) -> list[tuple[int, ...]]:
@@ -329,34 +350,29 @@ def train_hybrid(
     xb, _ = _inputs(net, x)
     yb = _targets(net, y, xb.shape[0])
     scale = 2.0 / yb.size
-    current = fit_consequents_least_squares(net, xb, yb, ridge, prior)
-    w_bar, f, out = _compiled.forward(current.compiled, xb)
-    loss = _loss(out, yb)
-    if not math.isfinite(loss):
-        raise TrainingDivergedError(f"{net.name}: the least-squares fit gave a loss of {loss}")
-    history = [loss]
+    fit = _Fit.of(fit_consequents_least_squares(net, xb, yb, ridge, prior), xb, yb)
+    if not math.isfinite(fit.loss):
+        raise TrainingDivergedError(f"{net.name}: the least-squares fit gave a loss of {fit.loss}")
+    history = [fit.loss]
     rate = learning_rate
     for _ in range(epochs):
-        error = out - yb
-        grad = scale * np.einsum("bo,bop->p", error, _premise_gradients(current, xb, w_bar, f, out))
-        premise = current.premise_vector()
+        error = fit.out - yb
+        gradients = _premise_gradients(fit.net, xb, fit.w_bar, fit.f, fit.out)
+        grad = scale * np.einsum("bo,bop->p", error, gradients)
+        premise = fit.net.premise_vector()
         if rate is None:
             rate = _initial_rate(premise, grad, first_step)
         accepted = False
         with np.errstate(over="ignore", invalid="ignore"):
-            stepped = _project(current, premise - rate * grad)
+            stepped = _project(fit.net, premise - rate * grad)
         ordered = not keep_order or _same_order(net, stepped)
         if ordered and np.isfinite(stepped).all():
-            moved = current.with_parameters(stepped, current.consequent_vector())
+            moved = fit.net.with_parameters(stepped, fit.net.consequent_vector())
             candidate = fit_consequents_least_squares(moved, xb, yb, ridge, prior)
-            c_w, c_f, c_out = _compiled.forward(candidate.compiled, xb)
-            c_loss = _loss(c_out, yb)
-            if math.isfinite(c_loss) and c_loss < loss:
-                current, w_bar, f, out, loss = candidate, c_w, c_f, c_out, c_loss
-                accepted = True
+            accepted = fit.offer(candidate, xb, yb)
         rate = rate * grow if accepted else rate * shrink
-        history.append(loss)
-    return current, history
+        history.append(fit.loss)
+    return fit.net, history
 
 
 def _step(
