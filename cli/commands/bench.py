@@ -203,6 +203,9 @@ def _profile(args: argparse.Namespace) -> int:
         from core.bench.plan_bench import replan_benchmark
 
         prof["replan"] = replan_benchmark()
+    from core.bench.micro import micro_timings
+
+    prof["micro"] = micro_timings()
     if args.json:
         print(json.dumps(prof))
     else:
@@ -215,6 +218,7 @@ def _profile(args: argparse.Namespace) -> int:
         )
         if "replan" in prof:
             print(f"re-plan on a 401 x 401 office: {json.dumps(prof['replan'])}")
+        print(f"timings: {json.dumps(prof['micro'])}")
     return 0
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import timeit
 
 import numpy as np
 import pytest
@@ -276,10 +275,11 @@ def test_networks_are_values() -> None:
     assert not a.compiled.incidence.flags.writeable
 
 
-def test_evaluate_one_is_fast_for_the_largest_navigator_network() -> None:
-    # 4 inputs x 3 terms, 81 rules, 2 outputs: the arbiter's size. Typical: ~6-8 us.
+def test_evaluate_one_agrees_with_evaluate_on_the_largest_navigator_network() -> None:
+    # 4 inputs x 3 terms, 81 rules, 2 outputs: the arbiter's size. Its speed is a benchmark
+    # (nfnav bench --profile: micro.fuzzy_evaluate_one_us), not a timed test.
     net = grid_net(4, 3, 2, np.random.default_rng(8))
     x = (0.1, -0.3, 0.7, 0.2)
-    runs = timeit.repeat(lambda: net.evaluate_one(x), number=200, repeat=7)
-    median_us = sorted(runs)[3] / 200 * 1e6
-    assert median_us < 60.0, f"evaluate_one took {median_us:.1f} us"
+    fast = net.evaluate_one(x)
+    assert isinstance(fast, tuple) and len(fast) == 2
+    np.testing.assert_allclose(fast, net.evaluate(np.array(x)), rtol=1e-12)

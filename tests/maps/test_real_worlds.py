@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from typing import Any
 
 import pytest
@@ -55,12 +54,11 @@ def test_stage_bitmap_bounds_and_free_scenario_points(map_file: str) -> None:
     assert validate_map(m) == []
 
 
-def test_a_809_by_689_bitmap_imports_well_under_a_second() -> None:
-    start = time.perf_counter()
+def test_the_809_by_689_autolab_bitmap_imports() -> None:
+    # How fast is a benchmark (nfnav bench --profile: micro.bitmap_import_s), not a timed test.
     m = import_stage_bitmap(WORLDS / "autolab.png", size_m=(20.0, 20.0))
-    elapsed_s = time.perf_counter() - start
     assert m.extras["image_px"] == (809, 689)
-    assert elapsed_s < 0.5, f"took {elapsed_s:.3f} s"
+    assert m.obstacles and validate_map(m) == []
 
 
 def test_amr_office_has_its_goals_and_header_bounds() -> None:
