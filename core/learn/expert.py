@@ -103,22 +103,10 @@ class TrueGeometry:
     def __init__(self, world_map: Map) -> None:
         import pymunk
 
+        from core.sim.clearance import capsules_of
         from core.sim.world import build_static_shapes
 
-        space = pymunk.Space()
-        rows: list[tuple[float, float, float, float, float]] = []
-        for shape in build_static_shapes(space.static_body, world_map):
-            if isinstance(shape, pymunk.Poly):
-                verts = shape.get_vertices()
-                for i, a in enumerate(verts):
-                    b = verts[(i + 1) % len(verts)]
-                    rows.append((a.x, a.y, b.x, b.y, shape.radius))
-            elif isinstance(shape, pymunk.Segment):
-                rows.append((shape.a.x, shape.a.y, shape.b.x, shape.b.y, shape.radius))
-            elif isinstance(shape, pymunk.Circle):
-                c = shape.offset
-                rows.append((c.x, c.y, c.x, c.y, shape.radius))
-        caps = np.array(rows, dtype=np.float64).reshape(-1, 5)
+        caps = capsules_of(build_static_shapes(pymunk.Space().static_body, world_map))
         self._a = caps[:, 0:2]
         self._ab = caps[:, 2:4] - caps[:, 0:2]
         self._len2 = np.maximum(np.sum(self._ab**2, axis=1), 1e-18)

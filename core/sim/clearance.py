@@ -25,14 +25,15 @@ from core.robots import RobotSpec
 from core.sim.world import OBSTACLE_CATEGORY, build_static_shapes
 from core.types import FloatArray, Pose2D
 
-__all__ = ["ClearanceProbe", "footprint_clearance"]
+__all__ = ["ClearanceProbe", "capsules_of", "footprint_clearance"]
 
 _FIRST_WINDOW_M = 1.0
 _CACHE_SIZE = 4
 
 
-def _capsules(shapes: list[pymunk.Shape]) -> FloatArray:
-    """Rows ``ax, ay, bx, by, radius`` for every static shape (world frame)."""
+def capsules_of(shapes: list[pymunk.Shape]) -> FloatArray:
+    """Rows ``ax, ay, bx, by, radius`` for every static shape (world frame): a polygon's
+    edges, a segment, a circle as a zero-length capsule. Shape (N, 5)."""
     rows: list[tuple[float, float, float, float, float]] = []
     for shape in shapes:
         if isinstance(shape, pymunk.Poly):
@@ -59,7 +60,7 @@ class ClearanceProbe:
         shapes = build_static_shapes(self._space.static_body, world_map)
         if shapes:
             self._space.add(*shapes)
-        self._caps = _capsules(shapes)
+        self._caps = capsules_of(shapes)
         caps = self._caps
         r = caps[:, 4]
         self._lo_x = np.minimum(caps[:, 0], caps[:, 2]) - r
