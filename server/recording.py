@@ -151,16 +151,22 @@ def _mcap_error_since(since_monotonic: float) -> str:
 
 
 class _Clock:
-    """Log times that never go back: a jump back of the input adds to the offset."""
+    """Log times that never go back: after a jump back of the input (a reset, a new
+    simulator) the log goes on one step after the last time, the step being the last
+    forward one seen, so the first frame of the new run never shares the last one's time."""
 
     def __init__(self) -> None:
         self.offset_s = 0.0
         self._last_s: float | None = None
+        self._step_s = 0.0
 
     def at(self, time_s: float) -> float:
         last = self._last_s
-        if last is not None and time_s < last - 1e-9:
-            self.offset_s += last - time_s
+        if last is not None:
+            if time_s < last - 1e-9:
+                self.offset_s += last - time_s + self._step_s
+            elif time_s > last + 1e-9:
+                self._step_s = time_s - last
         self._last_s = time_s
         return time_s + self.offset_s
 

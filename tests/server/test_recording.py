@@ -102,12 +102,14 @@ def test_a_recording_started_by_rest_holds_the_run_and_who_acted(
     assert any(msg["speed_mps"] > 0.1 for _t, msg in cmds)
     assert len(rec.get("/sonar")) == len(poses) and rec.get("/map") and rec.get("/grid")
     times = [t for t, _m in poses]
-    assert times == sorted(times)
+    # Strictly: after the noise edit (a new simulator, its clock at 0 again) the log goes
+    # on one step later; the new run's first frame does not share the last one's time.
+    assert all(b > a for a, b in itertools.pairwise(times)), times
 
     # Each frame's true pose is the one its observation saw (before the command acted):
     # the session's trajectory holds, at each time, the pose the robot had then. (Until the
     # noise edit: a new simulator starts its clock at 0 again, and the recording's log time
-    # goes on from where it was.)
+    # goes on one step after where it was.)
     trajectory = client.get("/api/trajectory").json()
     columns = zip(*(trajectory[k] for k in ("time_s", "x_m", "y_m", "heading_rad")), strict=True)
     at: dict[float, tuple[float, float, float]] = {}
