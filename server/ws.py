@@ -122,6 +122,22 @@ class _Fanout:
             return self._grids[key]
         return self._keep(self._grids, key, encode_delta(last, grid))
 
+    def full_grid(self, grid: GridFrame, seq: int) -> bytes:
+        """The whole grid of ``seq`` (a viewer that connects, or after a recentre)."""
+        key = (-1, seq)
+        data = self._grids.get(key)
+        if data is None:
+            data = self._keep(self._grids, key, encode_full(grid))
+        return data
+
+    def snapshot_text(self, session: StreamSource, state: dict[str, object]) -> str:
+        """The snapshot message: the state and the world message as it is sent on its own
+        (built once per map version)."""
+        head = json.dumps(
+            {"type": "snapshot", "protocol": PROTOCOL, "state": state}, allow_nan=False
+        )
+        return f'{head[:-1]}, "world": {self.world_text(session)}}}'
+
     def world_text(self, session: StreamSource) -> str:
         if self._world is None or self._world[0] != session.map_version:
             self._world = (session.map_version, json.dumps(_world(session), allow_nan=False))
@@ -199,22 +215,12 @@ async def _sender(ws: WebSocket, session: StreamSource, rate_hz: float, flow: _F
     period = 1.0 / rate_hz
     fanout = _fanouts.setdefault(session, _Fanout())
     state, grid = await _snapshot(session)
-    await ws.send_text(
-        json.dumps(
-            {
-                "type": "snapshot",
-                "protocol": PROTOCOL,
-                "state": state,
-                "world": _world(session),
-            },
-            allow_nan=False,
-        )
-    )
+    await ws.send_text(fanout.snapshot_text(session, state))
     flow.sent(_seq(state))
     last_grid: GridFrame | None = grid
     last_grid_seq = _seq(state)
     if grid is not None:
-        await ws.send_bytes(encode_full(grid))
+        await ws.send_bytes(fanout.full_grid(grid, last_grid_seq))
     last_state = state
     last_map = session.map_version
     last_sent = time.monotonic()
