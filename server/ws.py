@@ -127,7 +127,8 @@ class _Fanout:
         key = (-1, seq)
         data = self._grids.get(key)
         if data is None:
-            data = self._keep(self._grids, key, encode_full(grid))
+            data = encode_full(grid)
+            self._keep(self._grids, key, data)
         return data
 
     def snapshot_text(self, session: StreamSource, state: dict[str, object]) -> str:

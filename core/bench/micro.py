@@ -13,6 +13,7 @@ the benchmarks how fast.
 
 from __future__ import annotations
 
+import functools
 import statistics
 import time
 import timeit
@@ -29,9 +30,8 @@ def _evaluate_one_us(repeats: int, number: int) -> dict[str, float]:
     for name, path in files.items():
         net = load_network(path)
         x = tuple(0.1 * (k + 1) for k in range(net.n_inputs))
-        runs = timeit.repeat(
-            lambda net=net, x=x: net.evaluate_one(x), number=number, repeat=repeats
-        )
+        call = functools.partial(net.evaluate_one, x)
+        runs = timeit.repeat(call, number=number, repeat=repeats)
         out[name] = round(statistics.median(runs) / number * 1e6, 2)
     return out
 

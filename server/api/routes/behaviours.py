@@ -152,9 +152,7 @@ async def get_behaviour(name: str, session: SessionDep) -> BehaviourOut:
 
 
 @router.put("/{name}", dependencies=[LiveOnly], responses=errors(400, 404, 409, 413, 422))
-async def use_behaviour(
-    name: str, body: BehaviourUseIn, session: SessionDep, who: Actor
-) -> BehaviourOut:
+def use_behaviour(name: str, body: BehaviourUseIn, session: SessionDep, who: Actor) -> BehaviourOut:
     """Drive ``name`` on a set: ``hand-tuned`` or a loaded file's name. The next cycle steps
     with it; what the navigator was using stays with its set (membership edits included)."""
     if session.use_behaviour_set(name, body.use, who=who):
@@ -168,7 +166,7 @@ async def use_behaviour(
     dependencies=[LiveOnly],
     responses=errors(400, 404, 409, 413, 422),
 )
-async def load_behaviour_set(
+def load_behaviour_set(
     name: str,
     document: Annotated[
         dict[str, object],

@@ -68,7 +68,7 @@ async def get_params(session: SessionDep) -> ParamsOut:
 
 
 @router.put("", dependencies=[LiveOnly], responses=errors(400, 409, 413, 422))
-async def put_params(body: ParamsIn, session: SessionDep, who: Actor) -> ParamsOut:
+def put_params(body: ParamsIn, session: SessionDep, who: Actor) -> ParamsOut:
     """Change parameters; ``version`` must be the one you read (stale writes are refused)."""
     if body.version != session.params_version:
         raise NotAllowedError(

@@ -60,7 +60,7 @@ async def get_record(session: SessionDep) -> RecordOut:
 
 
 @router.post("/record/start", dependencies=[LiveOnly], responses=errors(409, 422))
-async def start_record(
+def start_record(
     session: SessionDep,
     who: Actor,
     name: Annotated[
@@ -83,13 +83,13 @@ async def start_record(
 @router.post("/record/stop", responses=errors(409, 422))
 async def stop_record(session: SessionDep, who: Actor) -> RecordOut:
     """Close the recording (its summary and index are written); answers once it is closed."""
-    done = session.stop_recording(who=who)
+    done = await asyncio.to_thread(session.stop_recording, who=who)
     await asyncio.to_thread(done.wait, _STOP_WAIT_S)
     return record_out(session)
 
 
 @router.post("/record/demo", dependencies=[LiveOnly], responses=errors(409, 422))
-async def mark_demo(body: DemoIn, session: SessionDep, who: Actor) -> RecordOut:
+def mark_demo(body: DemoIn, session: SessionDep, who: Actor) -> RecordOut:
     """From now on the operator demonstrates ``behaviour`` (teleop): a ``demo`` event in the
     recording, until the next mark; ``end`` ends it (409 when nothing is recorded)."""
     session.mark_demo(body.behaviour, who=who)

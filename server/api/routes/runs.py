@@ -103,5 +103,5 @@ async def again(session: SessionDep, maps: StoreDep, who: Actor, run_id: RunId) 
     """Load the run's map, controller, planner, start and goal, and start it; answers the
     stored run (the new one is summarised when it ends)."""
     run = await asyncio.to_thread(_stored, session, run_id)
-    run_again(session, maps, run, who)
+    await asyncio.to_thread(run_again, session, maps, run, who)
     return run

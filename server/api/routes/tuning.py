@@ -88,7 +88,7 @@ async def get_membership_defaults() -> MembershipDefaultsOut:
 
 
 @router.put("/membership", responses=errors(400, 409, 413, 422))
-async def put_membership(
+def put_membership(
     body: MembershipIn, session: SessionDep, who: Actor, dry_run: DryRun = False
 ) -> MembershipOut:
     """Edit terms (only those given); the navigator is rebuilt on the edited networks.
@@ -144,7 +144,7 @@ async def get_localiser_noise_defaults() -> LocaliserNoiseDefaultsOut:
 
 
 @router.put("/localiser", responses=errors(400, 409, 413, 422))
-async def put_localiser_noise(
+def put_localiser_noise(
     body: LocaliserNoiseIn, session: SessionDep, who: Actor, dry_run: DryRun = False
 ) -> LocaliserNoiseOut:
     """Edit filter noises; a running localiser restarts with them at the robot's pose.
@@ -169,7 +169,7 @@ async def put_localiser_noise(
 
 
 @router.post("/save", responses=errors(400, 409, 413, 422))
-async def save_params(body: ParamsSaveIn, session: SessionDep, who: Actor) -> ParamsSaveOut:
+def save_params(body: ParamsSaveIn, session: SessionDep, who: Actor) -> ParamsSaveOut:
     """The current parameter set (format ``nfnav-params``, what ``nfnav run --params FILE``
     and ``nfnav serve --params FILE`` read), written to ``<data_dir>/params/NAME.json``
     atomically when the console has a data folder (``path``; else null) and returned in

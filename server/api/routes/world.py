@@ -66,9 +66,7 @@ def add_obstacle(body: ObstacleIn, session: SessionDep, who: Actor) -> ObstacleO
     dependencies=_EDIT,
     responses=errors(400, 404, 409, 413, 422),
 )
-def move_obstacle(
-    obstacle_id: str, body: MoveIn, session: SessionDep, who: Actor
-) -> ObstacleOut:
+def move_obstacle(obstacle_id: str, body: MoveIn, session: SessionDep, who: Actor) -> ObstacleOut:
     old = _find(session, obstacle_id)
     new = replace(old, points=tuple((x + body.dx_m, y + body.dy_m) for x, y in old.points))
     obstacles = tuple(new if o.id == obstacle_id else o for o in session.map.obstacles)
@@ -113,9 +111,7 @@ def set_goal(body: GoalIn, session: SessionDep, who: Actor) -> dict[str, object]
 @router.post(
     "/access_points", status_code=201, dependencies=_EDIT, responses=errors(400, 409, 413, 422)
 )
-def add_access_point(
-    body: AccessPointIn, session: SessionDep, who: Actor
-) -> dict[str, object]:
+def add_access_point(body: AccessPointIn, session: SessionDep, who: Actor) -> dict[str, object]:
     ap = AccessPoint(body.name, body.x_m, body.y_m, body.p0_dbm, body.gamma, body.sigma_db)
     what = f"access point {ap.name} added at ({ap.x_m:.2f}, {ap.y_m:.2f}) m"
     session.set_map(_checked(session.map.with_access_point(ap)), who=who, what=what)
