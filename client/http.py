@@ -30,16 +30,22 @@ from client.models import (
     AccessPointAdded,
     BehaviourOut,
     BehavioursOut,
+    CalibrationAcceptOut,
+    CalibrationOut,
     ControllerOut,
     GoalSet,
     Grid,
+    HeatmapOut,
     LeaseOut,
+    LocaliserNoiseDefaultsOut,
     MapDocument,
     MapList,
+    MembershipDefaultsOut,
     ModeOut,
     ObstacleOut,
     Ok,
     ParamsOut,
+    ParamsSaveOut,
     PlannerOut,
     RecordingList,
     RecordOut,
@@ -48,26 +54,32 @@ from client.models import (
     SessionOut,
     StartSet,
     StateOut,
+    SuggestOut,
+    SurveyOut,
     TeleopOut,
     TrajectoryOut,
     WorldMsg,
 )
 from client.routes import ROUTES
+from server.calibration import CalibrationStartIn
 from server.schemas import (
     AccessPointIn,
     BehaviourUseIn,
     ControllerIn,
+    DemoIn,
     GoalIn,
     LeaseIn,
     ModeIn,
     MoveIn,
     ObstacleIn,
     ParamsIn,
+    ParamsSaveIn,
     PlannerIn,
     SpeedIn,
     StartIn,
     TeleopIn,
 )
+from server.store import RunList, RunRecord
 
 if TYPE_CHECKING:
     from client.telemetry import Telemetry
@@ -518,6 +530,21 @@ class Client:
         """Read the version, then write (:meth:`put_params`) in one call."""
         return self.put_params(self.get_params().version, sim_noise=sim_noise, nav=nav)
 
+    def get_membership_defaults(self) -> MembershipDefaultsOut:
+        """The BBFH membership terms shipped in the package (what the tuning panel reverts to)."""
+        return self._model("get_membership_defaults", MembershipDefaultsOut)
+
+    def get_localiser_defaults(self) -> LocaliserNoiseDefaultsOut:
+        """The localiser's filter noises shipped in the package."""
+        return self._model("get_localiser_defaults", LocaliserNoiseDefaultsOut)
+
+    def save_params(self, name: str, *, overwrite: bool = False) -> ParamsSaveOut:
+        """Save the current parameter set as ``<data_dir>/params/NAME.json`` (``path``, null
+        without a data folder; ``params`` is the set, for ``--params FILE``); 409 if ``name``
+        is saved already, unless ``overwrite``."""
+        body = _body(ParamsSaveIn, name=name, overwrite=overwrite)
+        return self._model("save_params", ParamsSaveOut, body=body)
+
     # -- the control lease ------------------------------------------------------------------
     def get_lease(self) -> LeaseOut:
         return self._model("get_lease", LeaseOut)
@@ -557,6 +584,11 @@ class Client:
         """Close the recording; ``last_file`` of the answer names it."""
         return self._model("stop_record", RecordOut)
 
+    def mark_demo(self, behaviour: str) -> RecordOut:
+        """From now on the operator demonstrates ``behaviour`` (a behaviour network's name)
+        in the recording, until the next mark; ``"end"`` ends it (``demo_for`` says which)."""
+        return self._model("mark_demo", RecordOut, body=_body(DemoIn, behaviour=behaviour))
+
     def list_recordings(self) -> RecordingList:
         """The recordings of the server's record folder, newest first."""
         return self._model("list_recordings", RecordingList)
@@ -567,6 +599,97 @@ class Client:
         if dest is not None:
             Path(dest).write_bytes(data)
         return data
+
+    # -- the magnetometer calibration wizard ------------------------------------------------
+    def get_calibration(self) -> CalibrationOut:
+        """The wizard's state, its readings, the live fit and the correction in use."""
+        return self._model("get_calibration", CalibrationOut)
+
+    def start_calibration(
+        self, *, drive: bool = True, turn_rate_deg_s: float = 15.0, turns: float = 1.15
+    ) -> CalibrationOut:
+        """Collect a turn's magnetometer readings: the robot turns in place (``drive``) or
+        the operator turns it (409 while one collects)."""
+        body = _body(CalibrationStartIn, drive=drive, turn_rate_deg_s=turn_rate_deg_s, turns=turns)
+        return self._model("start_calibration", CalibrationOut, body=body)
+
+    def accept_calibration(self) -> CalibrationAcceptOut:
+        """Use the fit from now on; ``flags`` are the ``--hard-iron/--soft-iron`` that give it."""
+        return self._model("accept_calibration", CalibrationAcceptOut)
+
+    def cancel_calibration(self) -> CalibrationOut:
+        """End the collection (a turn the wizard drives stops)."""
+        return self._model("cancel_calibration", CalibrationOut)
+
+    # -- the WiFi survey --------------------------------------------------------------------
+    def get_survey(self) -> SurveyOut:
+        """The survey: samples per access point, the fits, the planted models, a plot."""
+        return self._model("get_survey", SurveyOut)
+
+    def start_survey(self) -> SurveyOut:
+        """Record the access points' RSSI every cycle (409 on a map without any)."""
+        return self._model("start_survey", SurveyOut)
+
+    def stop_survey(self) -> SurveyOut:
+        """Stop recording; the survey is kept (and saved in the data store)."""
+        return self._model("stop_survey", SurveyOut)
+
+    def get_survey_heatmap(self, candidate_xy_m: tuple[float, float] | None = None) -> HeatmapOut:
+        """The RSSI position-error bound per cell, with one more AP at ``candidate_xy_m``."""
+        query: dict[str, str | float | None] = {
+            "candidate_x_m": None if candidate_xy_m is None else candidate_xy_m[0],
+            "candidate_y_m": None if candidate_xy_m is None else candidate_xy_m[1],
+        }
+        return self._model("get_survey_heatmap", HeatmapOut, query=query)
+
+    def get_survey_suggestion(self) -> SuggestOut:
+        """Where one more access point lowers the mean bound most."""
+        return self._model("get_survey_suggestion", SuggestOut)
+
+    def export_survey(
+        self, format: Literal["json", "csv"] = "json", dest: str | Path | None = None
+    ) -> str:
+        """The survey's file as text, JSON or CSV (written to ``dest`` too, when given)."""
+        text = self._send("export_survey", query={"format": format}).text
+        if dest is not None:
+            Path(dest).write_text(text, encoding="utf-8")
+        return text
+
+    # -- the run history --------------------------------------------------------------------
+    def list_runs(
+        self,
+        *,
+        map: str | None = None,
+        controller: str | None = None,
+        planner: str | None = None,
+        result: str | None = None,
+        since: str | None = None,
+        until: str | None = None,
+        limit: int = 50,
+        offset: int = 0,
+    ) -> RunList:
+        """The finished runs, newest first, filtered (``since``/``until``: a UTC date or
+        date-time); ``total`` counts every match."""
+        query: dict[str, str | float | None] = {
+            "map": map,
+            "controller": controller,
+            "planner": planner,
+            "result": result,
+            "since": since,
+            "until": until,
+            "limit": limit,
+            "offset": offset,
+        }
+        return self._model("list_runs", RunList, query=query)
+
+    def get_stored_run(self, run_id: int) -> RunRecord:
+        """One finished run's summary (``GET /api/runs/{id}``)."""
+        return self._model("get_stored_run", RunRecord, path={"run_id": str(run_id)})
+
+    def run_again(self, run_id: int) -> RunRecord:
+        """Load that run's map, controller, planner, start and goal and start it (the token
+        and the lease); answers the stored run."""
+        return self._model("run_again", RunRecord, path={"run_id": str(run_id)})
 
     # -- behaviour networks -----------------------------------------------------------------
     def list_behaviours(self) -> BehavioursOut:

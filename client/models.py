@@ -7,17 +7,21 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from server.calibration import CalibrationAcceptOut, CalibrationOut
 from server.schemas import (
     BehaviourOut,
     BehavioursOut,
     ControllerOut,
     LeaseOut,
+    LocaliserNoiseDefaultsOut,
     MapList,
     MapSummary,
+    MembershipDefaultsOut,
     ModeOut,
     ObstacleOut,
     Ok,
     ParamsOut,
+    ParamsSaveOut,
     PlannerOut,
     RecordingList,
     RecordingSummary,
@@ -27,23 +31,30 @@ from server.schemas import (
     TeleopOut,
     TrajectoryOut,
 )
+from server.survey import HeatmapOut, SuggestOut, SurveyOut
 from server.wire import PoseOut, StateOut, WorldMsg
 
 __all__ = [
     "AccessPointAdded",
     "BehaviourOut",
     "BehavioursOut",
+    "CalibrationAcceptOut",
+    "CalibrationOut",
     "ControllerOut",
     "GoalSet",
     "Grid",
+    "HeatmapOut",
     "LeaseOut",
+    "LocaliserNoiseDefaultsOut",
     "MapDocument",
     "MapList",
     "MapSummary",
+    "MembershipDefaultsOut",
     "ModeOut",
     "ObstacleOut",
     "Ok",
     "ParamsOut",
+    "ParamsSaveOut",
     "PlannerOut",
     "PoseOut",
     "RecordOut",
@@ -54,6 +65,8 @@ __all__ = [
     "SessionOut",
     "StartSet",
     "StateOut",
+    "SuggestOut",
+    "SurveyOut",
     "TeleopOut",
     "TrajectoryOut",
     "WorldMsg",

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from pydantic import BaseModel
 
+from server.calibration import CalibrationAcceptOut, CalibrationOut, CalibrationStartIn
 from server.schemas import (
     AccessPointIn,
     BehaviourOut,
@@ -21,10 +22,13 @@ from server.schemas import (
     BehaviourUseIn,
     ControllerIn,
     ControllerOut,
+    DemoIn,
     GoalIn,
     LeaseIn,
     LeaseOut,
+    LocaliserNoiseDefaultsOut,
     MapList,
+    MembershipDefaultsOut,
     ModeIn,
     ModeOut,
     MoveIn,
@@ -33,6 +37,8 @@ from server.schemas import (
     Ok,
     ParamsIn,
     ParamsOut,
+    ParamsSaveIn,
+    ParamsSaveOut,
     PlannerIn,
     PlannerOut,
     RecordingList,
@@ -45,6 +51,8 @@ from server.schemas import (
     TeleopOut,
     TrajectoryOut,
 )
+from server.store import RunList, RunRecord
+from server.survey import HeatmapOut, SuggestOut, SurveyOut
 from server.wire import StateOut
 
 __all__ = ["NOT_COVERED", "PROTOCOL", "ROUTES", "WEBSOCKET_PATH", "Route"]
@@ -117,6 +125,13 @@ ROUTES: dict[str, Route] = {
     # parameters
     "get_params": Route("GET", "/api/params", response=ParamsOut),
     "put_params": Route("PUT", "/api/params", body=ParamsIn, response=ParamsOut),
+    "get_membership_defaults": Route(
+        "GET", "/api/params/membership/defaults", response=MembershipDefaultsOut
+    ),
+    "get_localiser_defaults": Route(
+        "GET", "/api/params/localiser/defaults", response=LocaliserNoiseDefaultsOut
+    ),
+    "save_params": Route("POST", "/api/params/save", body=ParamsSaveIn, response=ParamsSaveOut),
     # the control lease
     "get_lease": Route("GET", "/api/lease", response=LeaseOut),
     "acquire_lease": Route("POST", "/api/lease", body=LeaseIn, response=LeaseOut),
@@ -126,8 +141,34 @@ ROUTES: dict[str, Route] = {
     "get_record": Route("GET", "/api/record", response=RecordOut),
     "start_record": Route("POST", "/api/record/start", response=RecordOut, query=("name",)),
     "stop_record": Route("POST", "/api/record/stop", response=RecordOut),
+    "mark_demo": Route("POST", "/api/record/demo", body=DemoIn, response=RecordOut),
     "list_recordings": Route("GET", "/api/recordings", response=RecordingList),
     "download_recording": Route("GET", "/api/recordings/{name}"),
+    # the magnetometer calibration wizard (server.calibration)
+    "get_calibration": Route("GET", "/api/calibration", response=CalibrationOut),
+    "start_calibration": Route(
+        "POST", "/api/calibration/start", body=CalibrationStartIn, response=CalibrationOut
+    ),
+    "accept_calibration": Route("POST", "/api/calibration/accept", response=CalibrationAcceptOut),
+    "cancel_calibration": Route("POST", "/api/calibration/cancel", response=CalibrationOut),
+    # the WiFi survey (server.survey)
+    "get_survey": Route("GET", "/api/survey", response=SurveyOut),
+    "start_survey": Route("POST", "/api/survey/start", response=SurveyOut),
+    "stop_survey": Route("POST", "/api/survey/stop", response=SurveyOut),
+    "get_survey_heatmap": Route(
+        "GET", "/api/survey/heatmap", response=HeatmapOut, query=("candidate_x_m", "candidate_y_m")
+    ),
+    "get_survey_suggestion": Route("GET", "/api/survey/suggest", response=SuggestOut),
+    "export_survey": Route("GET", "/api/survey/export", query=("format",)),
+    # the run history (server.store)
+    "list_runs": Route(
+        "GET",
+        "/api/runs",
+        response=RunList,
+        query=("map", "controller", "planner", "result", "since", "until", "limit", "offset"),
+    ),
+    "get_stored_run": Route("GET", "/api/runs/{run_id}", response=RunRecord),
+    "run_again": Route("POST", "/api/runs/{run_id}/again", response=RunRecord),
     # behaviour networks: hand-tuned or learned, switched live
     "list_behaviours": Route("GET", "/api/behaviours", response=BehavioursOut),
     "get_behaviour": Route("GET", "/api/behaviours/{name}", response=BehaviourOut),
@@ -143,7 +184,8 @@ ROUTES: dict[str, Route] = {
 NOT_COVERED: dict[tuple[str, str], str] = {
     # The BBFH membership functions and the localiser's filter noises are nested,
     # controller-specific documents edited in the console's tuning panel; the client covers
-    # the scalar parameters (Client.get_params / put_params) and leaves tuning to the console.
+    # the scalar parameters (Client.get_params / put_params), the shipped defaults of both
+    # and saving the whole set (Client.save_params); editing terms is left to the console.
     ("GET", "/api/params/membership"): "tuning panel: BBFH membership functions",
     ("PUT", "/api/params/membership"): "tuning panel: BBFH membership functions",
     ("GET", "/api/params/localiser"): "tuning panel: the localiser's filter noises",
