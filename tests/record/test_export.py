@@ -25,7 +25,7 @@ UNITLESS = re.compile(
     r"stop_reason|plan_status|plan_reason|collisions|is_stop|gated_rssi|initialising|"
     r"readings_\d+_name|forces_.*|arbiter_.*|behaviour_(speed_factor|reverse_drive|"
     r"trusting_plan)|escape_.*|planner_.*|plan_.*|grid_hits|state|.*_count|.*_status|"
-    r"behaviours_.*_force)$"
+    r"(behaviours|inputs)_.*_force)$"
 )
 UNIT = re.compile(r"_(m|s|rad|mps|radps|mps2|m2|rad2|t|dbm)$")
 
