@@ -2,64 +2,28 @@
 
 from __future__ import annotations
 
-import math
-from dataclasses import fields, is_dataclass, replace
+from dataclasses import is_dataclass, replace
 
 from fastapi import APIRouter
 
 from server.api.deps import Actor, LiveOnly, SessionDep, Viewer
 from server.api.responses import errors
-from server.errors import InvalidInputError, NotAllowedError
+from server.errors import NotAllowedError
 from server.schemas import ParamsIn, ParamsOut
 from server.session import RobotSession
+from server.tuning import check_nav_scalars, nav_scalars
 
 router = APIRouter(
     prefix="/api/params", tags=["params"], dependencies=[Viewer], responses=errors(401)
 )
 
-_Scalar = float | int | str | bool
-
-
-def _nav_scalars(session: RobotSession) -> dict[str, _Scalar]:
-    params = getattr(session.local_navigator, "params", None)
-    if params is None or not is_dataclass(params):
-        return {}
-    out: dict[str, _Scalar] = {}
-    for f in fields(params):
-        value = getattr(params, f.name)
-        if isinstance(value, bool | int | float | str) and f.name != "comment":
-            out[f.name] = value
-    return out
-
 
 def params_out(session: RobotSession) -> ParamsOut:
     return ParamsOut(
-        version=session.params_version, sim_noise=session.noise_spec, nav=_nav_scalars(session)
+        version=session.params_version,
+        sim_noise=session.noise_spec,
+        nav=nav_scalars(session.local_navigator),
     )
-
-
-def _check_nav(current: dict[str, _Scalar], new: dict[str, _Scalar]) -> dict[str, _Scalar]:
-    unknown = sorted(set(new) - set(current))
-    if unknown:
-        raise InvalidInputError(f"nav: unknown keys {unknown}; expected some of {sorted(current)}")
-    out: dict[str, _Scalar] = {}
-    for key, value in new.items():
-        old = current[key]
-        if isinstance(old, bool | str):
-            if type(value) is not type(old):
-                raise InvalidInputError(f"nav.{key}: give a {type(old).__name__}")
-            if key == "arbiter_decision" and value not in ("argmax", "round"):
-                raise InvalidInputError("nav.arbiter_decision: give 'argmax' or 'round'")
-            out[key] = value
-            continue
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InvalidInputError(f"nav.{key}: give a number")
-        if not math.isfinite(value) or value < 0:
-            raise InvalidInputError(f"nav.{key}: give a finite number >= 0 (got {value})")
-        if isinstance(old, int) and not float(value).is_integer():
-            raise InvalidInputError(f"nav.{key}: give a whole number")
-        out[key] = int(value) if isinstance(old, int) else float(value)
-    return out
 
 
 @router.get("")
@@ -75,7 +39,7 @@ def put_params(body: ParamsIn, session: SessionDep, who: Actor) -> ParamsOut:
             f"parameters changed since you read them (now version {session.params_version}): "
             "GET /api/params and apply your change again"
         )
-    nav = _check_nav(_nav_scalars(session), body.nav)
+    nav = check_nav_scalars(nav_scalars(session.local_navigator), body.nav)
     if body.sim_noise is not None:
         session.set_noise(body.sim_noise)
     if nav:
