@@ -104,7 +104,9 @@ async function main() {
 
     await step("calibration: accepting applies it and shows the CLI flags", async () => {
       await op.click("#cal-accept");
-      await op.locator("#cal-flags", { hasText: "--soft-iron" }).waitFor();
+      // Before the accept the panel already offers the flags ("accept to use: ..."): wait
+      // for the accepted wording, not for the flags.
+      await op.locator("#cal-flags", { hasText: /^in use; .*--soft-iron/ }).waitFor();
       const cal = (await call("GET", "/api/calibration")).body;
       check(cal.state === "accepted", `state ${cal.state}`);
       check(Math.abs(cal.in_use_hard_iron_ut[0] - cal.fit.hard_iron_ut[0]) < 1e-9, "the localiser does not use the fit");
