@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from server import _quantise_kernel
+
 __all__ = ["GridFrame", "decode_frame", "encode_delta", "encode_full", "quantise"]
 
 U8Array = npt.NDArray[np.uint8]
@@ -40,11 +42,15 @@ class GridFrame:
 
 
 def quantise(cells: npt.NDArray[np.float64]) -> U8Array:
-    """Each cell rounded to the nearest integer and clamped to 0..255.
+    """Each cell rounded to the nearest integer (half to even) and clamped to 0..255.
 
-    ``np.maximum``/``np.minimum`` in place rather than ``np.clip``: the same values at an
-    eighth of the time on a 401 x 401 grid (0.4 vs 3.4 ms), time a viewer's frame spends
-    under the session's lock."""
+    With numba one compiled pass that lets go of the interpreter lock
+    (:mod:`server._quantise_kernel`); otherwise ``np.maximum``/``np.minimum`` in place
+    rather than ``np.clip`` (the same values at an eighth of the time)."""
+    if _quantise_kernel.COMPILED is not None and cells.flags.c_contiguous:
+        out = np.empty(cells.shape, dtype=np.uint8)
+        _quantise_kernel.COMPILED(cells, out)
+        return out
     rounded = np.rint(cells)
     np.maximum(rounded, 0.0, out=rounded)
     np.minimum(rounded, 255.0, out=rounded)

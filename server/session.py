@@ -66,6 +66,7 @@ from core.plan.navigator import behaviour_lock, local_controller
 from core.record import DEMO_END, LocaliserTap, RecordingError, frame_from_cycle
 from core.robots import RobotSpec
 from core.types import Command, Pose2D
+from server import _quantise_kernel as quantise_kernel
 from server.backends import Backend, CycleLoop
 from server.backends.p3at import P3ATBackend
 from server.backends.sim import SimBackend
@@ -175,6 +176,9 @@ class RobotSession:
         #: Runs, parameter sets, calibrations, surveys (:mod:`server.store`; in memory
         #: without a data folder) and the summary of the run under way.
         self.datastore = DataStore(settings.data_dir)
+        # Compiled on first use, the grid's quantisation would stall the first cycle that
+        # a viewer watches (seconds with a cold cache, under the lock): loaded here.
+        quantise_kernel.warm_up()
         self.tuning.history = self.datastore
         self.runs = RunTracker(self, self.datastore, lambda: self.tuning.snapshot(self).to_dict())
         self.controller = settings.controller

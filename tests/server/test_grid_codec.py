@@ -1,10 +1,12 @@
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from server.grid_codec import GridFrame, decode_frame, encode_delta, encode_full
+from server.grid_codec import GridFrame, decode_frame, encode_delta, encode_full, quantise
 
 
 def frame(cells: np.ndarray, origin: tuple[float, float] = (0.0, 0.0)) -> GridFrame:
@@ -42,3 +44,28 @@ def test_small_change_is_small_and_recentre_sends_full() -> None:
     moved = encode_delta(a, frame(cells, origin=(1.0, 0.0)))
     assert moved is not None and len(moved) > 401 * 401
     assert decode_frame(moved, None).origin_xy_m == (1.0, 0.0)
+
+
+@settings(max_examples=200)
+@given(
+    values=st.lists(
+        st.one_of(
+            st.floats(-1e3, 1e3),
+            st.sampled_from([0.5, 1.5, 2.5, 254.5, 255.5, -0.5, math.inf, -math.inf]),
+        ),
+        min_size=1,
+        max_size=64,
+    )
+)
+def test_the_compiled_quantisation_equals_numpys(values: list[float]) -> None:
+    from server import _quantise_kernel
+
+    cells = np.array(values, dtype=np.float64).reshape(1, -1)
+    expected = np.minimum(np.maximum(np.rint(cells), 0.0), 255.0).astype(np.uint8)
+    got = quantise(cells)
+    assert got.dtype == np.uint8 and got.shape == cells.shape
+    np.testing.assert_array_equal(got, expected)
+    if _quantise_kernel.COMPILED is not None:  # the numpy path when numba is missing
+        out = np.empty(cells.shape, dtype=np.uint8)
+        _quantise_kernel.quantise_into(cells, out)  # the same loop run by the interpreter
+        np.testing.assert_array_equal(out, expected)
