@@ -28,8 +28,11 @@ Layout (every key always present; unknown values are ``null``):
 - ``speed_mps``, ``steering_rad``: measured;
 - ``explain``: the navigator's :meth:`explain` (forces, arbiter firing, escape);
 - ``plan``: the planning layer's state (planner, status, reason, replans, recoveries,
-  plan length, remaining length, carrot, whether the way to it is vouched clear, the
-  path's points), null with the planner ``none``;
+  plan length, remaining length, carrot, whether the way to it is vouched clear), null
+  with the planner ``none``; ``plan_path_m``: the path's points ``[[x, y], ...]`` (robot
+  first, goal last; empty while there is no path), null with the planner ``none``. Apart
+  from ``plan`` because they change only at a re-plan, and a delta carries whole keys: in
+  the plan they made up more than half of every delta;
 - ``loop``: ``{step_time_us, cycle_ms, rate_hz}``;
 - ``footprint_xy_m``, ``collisions``, ``goal_reached``, ``goal_xy_m``, ``lease``;
 - ``record``: the recording (:mod:`server.recording`): ``recording``, ``file`` (its name in
@@ -203,6 +206,12 @@ def build_state(session: StateSource) -> dict[str, object]:
     # The plan travels in its own key (not twice, inside explain as well).
     explain = dict(session.navigator_explain())
     plan = explain.pop("plan", None)
+    # The path's points in a key of their own: they change at a re-plan, the rest of the
+    # plan (carrot, remaining length) every cycle, and a delta carries whole keys.
+    plan_path = None
+    if isinstance(plan, dict):
+        plan = dict(plan)
+        plan_path = plan.pop("points_m", None)
     state: dict[str, object] = {
         "type": "state",
         "seq": session.seq,
@@ -242,6 +251,7 @@ def build_state(session: StateSource) -> dict[str, object]:
         "steering_rad": snap.steering_rad,
         "explain": explain,
         "plan": plan if isinstance(plan, dict) else None,
+        "plan_path_m": plan_path,
         "loop": {
             "step_time_us": cyc.step_time_us if cyc is not None else None,
             "cycle_ms": session.last_cycle_ms,

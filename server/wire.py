@@ -125,7 +125,6 @@ class PlanOut(_Wire):
     remaining_m: float | None
     carrot_xy_m: list[float] | None
     way_clear: bool
-    points_m: list[list[float]]
     plan_ms: float
     guard_active: bool
     guard_interventions: int
@@ -224,6 +223,7 @@ class StateOut(_Wire):
     sonar: SonarOut
     laser: LaserOut | None
     plan: PlanOut | None
+    plan_path_m: list[list[float]] | None  # the plan's points, apart: they change at a re-plan
     command: CommandOut
     speed_mps: float
     turn_rate_radps: float

@@ -25,8 +25,8 @@ From the recording:
   metadata;
 - ``command`` (``/cmd``); ``explain`` and ``plan`` (``/nav/explain``, turned back into the
   live units: ``*_rad`` keys become ``*_deg`` and ``*_s`` keys ``*_ms``, the inverse of
-  :func:`core.record.encode.si_explain` for the keys the navigators' ``explain()`` has; the
-  plan's points come from ``/plan``);
+  :func:`core.record.encode.si_explain` for the keys the navigators' ``explain()`` has);
+  ``plan_path_m``, the plan's points, from ``/plan``;
 - ``controller``, ``stop_reason``, ``collisions``, ``goal_reached`` and
   ``loop.step_time_us`` (``/nav/state``); ``link`` (``/robot/link``);
 - ``mode``: the console's mode, from the ``nfnav`` metadata's ``mode`` (console recordings)
@@ -453,7 +453,8 @@ class Timeline:
         explain = {k: v for k, v in (explain_msg or {}).items() if k != "timestamp"}
         explain = live_explain(explain)
         plan = explain.pop("plan", None)
-        plan = {**plan, "points_m": self._plan_points(t)} if isinstance(plan, dict) else None
+        plan = plan if isinstance(plan, dict) else None
+        plan_path = self._plan_points(t) if plan is not None else None
         command = self.command(i)
         speed, turn = self.speed_estimate(i)
         link = self._ch[ch.LINK].at(t)
@@ -497,6 +498,7 @@ class Timeline:
             "steering_rad": _finite_or(command["steering_rad"], 0.0),
             "explain": explain,
             "plan": plan,
+            "plan_path_m": plan_path,
             "loop": {
                 "step_time_us": None if step_s is None else _finite_or(step_s, math.nan) * 1e6,
                 "cycle_ms": None,

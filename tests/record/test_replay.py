@@ -139,7 +139,10 @@ def test_explain_and_plan_come_back_in_the_live_units(
         assert_close(s["explain"], live, f"explain {i}")
         assert isinstance(plan, dict)
         assert f.plan_points_m is not None
-        assert_close(s["plan"], {**plan, "points_m": [list(p) for p in f.plan_points_m]}, "plan")
+        points = plan.pop("points_m")
+        assert_close(s["plan"], plan, "plan")
+        assert_close(s["plan_path_m"], [list(p) for p in f.plan_points_m], "plan_path_m")
+        assert_close(points, s["plan_path_m"], "the live plan's points")
         assert s["planner"] == "map"
     # The inverse of the recorder's conversion, on a whole explain().
     explain = recorded_run.written.frames[-1].explain

@@ -194,13 +194,13 @@ async function main() {
       await op.click("#run-reset"); // a fresh run: the navigator forgets its path
       await waitFor("no plan before Start", async () => {
         const s = await state();
-        return s.run_state === "idle" && s.plan !== null && s.plan.points_m.length === 0;
+        return s.run_state === "idle" && s.plan !== null && s.plan_path_m !== null && s.plan_path_m.length === 0;
       });
       await waitFor("nothing drawn before Start", async () => (await drawnPlan()) === 0);
       await op.click("#run-start");
       await waitFor("a plan in the state", async () => {
-        const p = (await state()).plan;
-        return p !== null && p.planner === "map" && p.points_m.length >= 2;
+        const s = await state();
+        return s.plan !== null && s.plan.planner === "map" && (s.plan_path_m ?? []).length >= 2;
       }, 30000);
       await waitFor("the plan on the map", async () => (await drawnPlan()) >= 2);
       await op.locator("#explain-plan[data-status=following]", { hasText: "planner: map · following" }).waitFor();

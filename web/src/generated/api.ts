@@ -366,7 +366,6 @@ export interface PlanOut {
   remaining_m: number | null;
   carrot_xy_m: number[] | null;
   way_clear: boolean;
-  points_m: number[][];
   plan_ms: number;
   guard_active: boolean;
   guard_interventions: number;
@@ -638,6 +637,7 @@ export interface StateOut {
   sonar: SonarOut;
   laser: LaserOut | null;
   plan: PlanOut | null;
+  plan_path_m: number[][] | null;
   command: CommandOut;
   speed_mps: number;
   turn_rate_radps: number;

@@ -105,7 +105,7 @@ export const mapPanel: Panel = (ctx) => {
     canvas.dataset["odomPoints"] = String(s.odomTrail.length);
     // What the laser and plan layers drew, for tests: echoes, and the path's points.
     canvas.dataset["laserEchoes"] = String(drawLaser(g, view, w, h, s.state?.laser ?? null));
-    canvas.dataset["planPoints"] = String(drawPlan(g, view, w, h, s.state?.plan ?? null));
+    canvas.dataset["planPoints"] = String(drawPlan(g, view, w, h, s.state?.plan ?? null, s.state?.plan_path_m ?? null));
     if (s.state) {
       drawGoal(g, view, w, h, s.state.goal_xy_m);
       drawRobot(g, view, w, h, s.state);
