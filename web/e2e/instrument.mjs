@@ -1,7 +1,8 @@
 // End-to-end: the map as an instrument on a large real map (Stage's hospital section,
 // 40 m × 18 m): scale bar and metric grid that follow the zoom, the coordinates under the
 // cursor, follow-the-robot, fit-to-map, the minimap, plot legends with values, the run
-// summary when the run reaches its goal, the history, run again. Fails on any console error.
+// summary when the run reaches its goal, the history, run again, and the history after a SIGKILL
+// mid-run and a new `nfnav serve` on the same data folder. Fails on any console error.
 import { spawn } from "node:child_process";
 import { mkdtempSync, readFileSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
@@ -25,11 +26,12 @@ async function main() {
   const maps = mkdtempSync(join(tmpdir(), "nfnav-e2e-maps-"));
   const profile = mkdtempSync(join(tmpdir(), "nfnav-e2e-profile-"));
   const data = mkdtempSync(join(tmpdir(), "nfnav-e2e-data-")); // the run history, this script's own
-  const server = spawn(
+  const serve = () => spawn(
     join(ROOT, ".venv", "bin", "nfnav"),
     ["serve", "--port", String(port), "--token", TOKEN, "--speed", "4", "--maps-dir", maps, "--data-dir", data, "--no-3d"],
     { cwd: ROOT, stdio: ["ignore", "pipe", "inherit"] },
   );
+  let server = serve();
   const rest = restClient(base);
   const api = async (method, path, body) => (await rest(method, path, body)).body;
   const state = () => api("GET", "/api/state");
@@ -253,12 +255,14 @@ async function main() {
       console.log(`     legend: t ${await t.textContent()}, speed ${await speed.textContent()}`);
     });
 
+    let finished; // the run that reached its goal
     await step("the run summary says reached, with a path length; the history lists the run", async () => {
       await waitFor("the goal", async () => (await state()).run_state === "finished", 40000);
       const run = await waitFor("last_run", async () => {
         const r = (await state()).last_run;
         return r && r.id !== lastId ? r : null;
       }, 5000);
+      finished = run;
       const card = op.locator("#panel-summary");
       await card.waitFor({ state: "visible", timeout: 5000 });
       check((await card.getAttribute("data-id")) === String(run.id), "the card shows another run");
@@ -285,7 +289,37 @@ async function main() {
         const s = await state();
         return s.run_state === "running" && s.goal_xy_m && near(s.goal_xy_m[0], GOAL.x_m, 0.01) && s.pose_true.x_m < START.x_m + 1.5;
       }, 10000);
-      await rest("POST", "/api/run/stop");
+    });
+
+    await step("SIGKILL mid-run, serve again on the same data folder: the history keeps the finished run only", async () => {
+      check((await state()).run_state === "running", "the second run is not driving");
+      const before = await rest("GET", "/api/runs");
+      check(before.status === 200 && before.body.runs.some((r) => r.id === finished.id), `GET /api/runs before: ${JSON.stringify(before.body)}`);
+      const quiet = errors.length; // the page loses its server now: only those errors are expected
+      const gone = new Promise((ok) => server.once("exit", (_code, signal) => ok(signal)));
+      server.kill("SIGKILL");
+      check((await gone) === "SIGKILL", "the server did not die of SIGKILL");
+      server = serve();
+      await serverUp(base, 30000);
+      const after = await rest("GET", "/api/runs");
+      check(after.status === 200, `GET /api/runs answered ${after.status}`);
+      // Runs are written (and given their ids) when they end: the killed one never ended.
+      check(after.body.total === before.body.total, `${after.body.total} runs after the restart, ${before.body.total} before`);
+      check(JSON.stringify(after.body.runs) === JSON.stringify(before.body.runs), "the stored runs changed across the restart");
+      await op.reload();
+      await op.locator("#status-conn", { hasText: "connected" }).waitFor();
+      const rowOf = op.locator(`#history-list tr[data-id="${finished.id}"]`);
+      await rowOf.waitFor({ timeout: 10000 });
+      const cells = await rowOf.locator("td").allTextContents();
+      check(cells[3] === "reached", `history row after the restart: ${cells.join(" | ")}`);
+      check(cells[5] === `${finished.path_length_m.toFixed(2)} m`, `path ${cells[5]} after the restart, ${finished.path_length_m} m before`);
+      const rows = await op.locator("#history-list tr[data-id]").evaluateAll((trs) => trs.map((tr) => tr.dataset.id));
+      check(rows.length === before.body.runs.length, `${rows.length} history rows after the restart: ${rows}`);
+      check(!rows.some((id) => Number(id) > finished.id), `a run after ${finished.id} is listed: ${rows}`);
+      check((await state()).run_state !== "running", "the restarted server drives a run");
+      const down = errors.splice(quiet);
+      errors.push(...down.filter((e) => !/ERR_CONNECTION_REFUSED|ERR_CONNECTION_RESET|ERR_EMPTY_RESPONSE|WebSocket connection to .* failed/.test(e)));
+      console.log(`     history after the restart: ${await op.locator("#history-total").textContent()}; run ${finished.id} path ${cells[5]}; ${down.length} connection errors while the server was down`);
     });
 
     passed("instrument", errors);
