@@ -1,12 +1,19 @@
-"""``nfnav orient-bench``: attitude filters on a BROAD trial against Madgwick, or the static test.
+"""``nfnav orient-bench``: attitude filters on BROAD trials against references, or the static test.
 
-    nfnav orient-bench --data FILE.mat [--filter kf|kf-adaptive|complementary|gyro|compass]
+    nfnav orient-bench --data FILE.mat|DIR [FILE.mat|DIR ...]
+                       [--filter kf|kf-adaptive|complementary|gyro|compass]
                        [--json] [--thesis-literal]
     nfnav orient-bench --static-test [--seed N] [--json] [--thesis-literal]
 
-With ``--data`` the trial is resampled to 50 Hz and ``--json`` prints one object: trial,
-filter, total_rmse_deg, heading_rmse_deg, inclination_rmse_deg and reference (the same keys
-for ``ahrs``'s Madgwick, gain 0.12, run on the same data; needs the ``bench`` extra).
+With ``--data`` each trial (a folder stands for every ``.mat`` in it, sorted by name) is
+resampled to 50 Hz and run through our filter and, in the same run, the references
+(:data:`core.bench.orient_bench.REFERENCES`: ``ahrs``'s Madgwick at gain 0.12, VQF and x-io's
+Fusion at their defaults; the ``bench`` extra). It prints a table, one row per trial, of the
+total / heading / inclination RMSE of ours and of each reference. ``--json`` prints, for one
+FILE, one object: trial, filter, total_rmse_deg, heading_rmse_deg, inclination_rmse_deg,
+reference (Madgwick, the same keys), references ({madgwick|vqf|fusion: the three RMSEs, or
+null when that package is missing}) and references_unavailable ({name: why}); for several
+files or a folder, a list of such objects.
 ``--static-test`` runs the thesis's fig 4.18 instead (core.bench.static_yaw): yaw standard
 deviations with R = 0.01, R = 0.6 and adaptive R on a simulated phone at rest.
 """
@@ -26,7 +33,9 @@ __all__ = ["register"]
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = subparsers.add_parser("orient-bench", help="attitude filters on BROAD data or at rest")
-    p.add_argument("--data", help="a BROAD trial (.mat)")
+    p.add_argument(
+        "--data", nargs="+", metavar="PATH", help="BROAD trials (.mat) or folders of them"
+    )
     p.add_argument("--filter", default="kf", help=f"one of {', '.join(ORIENT_FILTERS)}")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
     p.add_argument(
@@ -46,39 +55,74 @@ def _bad(message: str) -> int:
     return 2
 
 
+def _trial_paths(data: list[str]) -> tuple[list[Path], str | None]:
+    """The .mat files that ``--data`` names (folders expanded), or an error message."""
+    paths: list[Path] = []
+    for item in data:
+        path = Path(item)
+        if path.is_dir():
+            found = sorted(path.glob("*.mat"))
+            if not found:
+                return [], f"--data {item}: the folder holds no .mat trial"
+            paths.extend(found)
+        elif path.is_file():
+            paths.append(path)
+        else:
+            return [], f"--data {item}: no such file or folder"
+    return paths, None
+
+
+_COLUMNS = ("total_rmse_deg", "heading_rmse_deg", "inclination_rmse_deg")
+
+
+def _table(outs: list[dict[str, Any]], label: str) -> None:
+    groups = [label, *(outs[0].get("references") or {})]
+    width = max(len(o["trial"]) for o in outs)
+    print(f"{'':<{width}}  " + "  ".join(f"{g:^22.22}" for g in groups))
+    print(
+        f"{'trial':<{width}}  " + "  ".join(f"{'total':>6} {'head':>6} {'incl':>8}" for _ in groups)
+    )
+    for o in outs:
+        cells = [o, *(o.get("references") or {}).values()]
+        row = [
+            " ".join(f"{c[k]:{w}.3f}" for k, w in zip(_COLUMNS, (6, 6, 8), strict=True))
+            if isinstance(c, dict)
+            else f"{'n/a':^22}"
+            for c in cells
+        ]
+        print(f"{o['trial']:<{width}}  " + "  ".join(row))
+    for o in outs[:1]:
+        for name, why in (o.get("references_unavailable") or {}).items():
+            print(f"{name}: n/a ({why})")
+
+
 def run(args: argparse.Namespace) -> int:
     if args.static_test:
         return _static(args)
     if not args.data:
-        return _bad("give --data FILE.mat (a BROAD trial) or --static-test")
+        return _bad("give --data FILE.mat|DIR (BROAD trials) or --static-test")
     if args.filter not in ORIENT_FILTERS:
         return _bad(f"--filter {args.filter!r}: choose one of {', '.join(ORIENT_FILTERS)}")
     from core.bench.orient_bench import BenchDependencyError, load_broad, orient_bench
 
-    path = Path(args.data)
-    if not path.is_file():
-        return _bad(f"--data {args.data}: no such file")
-    try:
-        trial = load_broad(path)
-        out = orient_bench(trial, args.filter, args.thesis_literal)
-    except BenchDependencyError as exc:
-        return _bad(str(exc))
-    except (ValueError, OSError) as exc:
-        return _bad(f"--data {args.data}: {exc}")
+    paths, error = _trial_paths(args.data)
+    if error is not None:
+        return _bad(error)
+    outs: list[dict[str, Any]] = []
+    for path in paths:
+        try:
+            outs.append(orient_bench(load_broad(path), args.filter, args.thesis_literal))
+        except BenchDependencyError as exc:
+            return _bad(str(exc))
+        except (ValueError, OSError) as exc:
+            return _bad(f"--data {path}: {exc}")
+    several = len(args.data) > 1 or any(Path(d).is_dir() for d in args.data)
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(outs if several else outs[0]))
         return 0
     design = "thesis-literal" if args.thesis_literal else "fixed design"
-    print(f"{out['trial']} at 50 Hz, RMSE in degrees (BROAD's metric):")
-    rows: list[dict[str, Any]] = [out]
-    if isinstance(out["reference"], dict):
-        rows.append(out["reference"])
-    for row in rows:
-        label = f"{row['filter']} ({design})" if row is out else str(row["filter"])
-        print(
-            f"  {label:<28} total {row['total_rmse_deg']:6.3f}  heading "
-            f"{row['heading_rmse_deg']:6.3f}  inclination {row['inclination_rmse_deg']:6.3f}"
-        )
+    print(f"BROAD at 50 Hz, RMSE in degrees (BROAD's metric), ours: {args.filter} ({design})")
+    _table(outs, f"ours ({args.filter})")
     return 0
 
 

@@ -16,9 +16,25 @@ scoring (and with a finite truth). The magnetometer gives headings from magnetic
 the optical frame has its own north: the constant heading offset (circular mean of the heading
 error) is removed first, for ours and for the reference alike.
 
-Reference: ``ahrs.filters.Madgwick`` (the ``bench`` extra) with gain 0.12, run on the same
-resampled data in the sensor frame as given (its earth frame is z up with x along magnetic
-north, a constant rotation about z from ENU, which the offset removal absorbs).
+References (:data:`REFERENCES`, all in the ``bench`` extra), each run on the same resampled
+data at the trial's rate in the sensor frame as given (FLU: each library takes any right-handed
+sensor frame with the accelerometer reading the specific force) and scored as ours:
+
+- ``madgwick``: ``ahrs.filters.Madgwick`` (MARG) with gain 0.12; its output quaternion
+  (w x y z, sensor to earth, earth z up with x along magnetic north) is the ``reference`` key.
+- ``vqf``: ``vqf.VQF`` (Laidig & Seel 2023), the causal full version with its default
+  parameters (``VQFParams``: tauAcc 3 s, tauMag 9 s, rest detection, bias estimation and
+  magnetic disturbance rejection on), ``updateBatch`` in rad/s, m/s² and µT; its 9D
+  quaternion (w x y z, sensor to earth, earth ENU with y along magnetic north).
+- ``fusion``: x-io's Fusion (``imufusion.Ahrs``) with ``AhrsSettings`` at their defaults
+  (NWU convention, gain 0.5, the value Fusion documents as typical; gyroscope range,
+  acceleration and magnetic rejection off) but the trial's sample rate; it takes the gyro in
+  deg/s and the accelerometer in g; its quaternion is w x y z, sensor to earth (NWU).
+
+Every earth frame here is z up with its x or y along magnetic north: a constant rotation
+about z from the optical ENU, which the heading offset removal absorbs. scipy wants x y z w,
+so each w x y z quaternion is reordered explicitly. A reference whose package is missing is
+``null`` in ``references``, its reason in ``references_unavailable`` (Madgwick stays required).
 """
 
 from __future__ import annotations
@@ -27,7 +43,7 @@ import json
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -49,18 +65,29 @@ from core.types import BoolArray, FloatArray
 
 __all__ = [
     "ORIENT_FILTERS",
+    "REFERENCES",
     "AttitudeDesign",
     "BenchDependencyError",
     "BroadTrial",
     "CompassOnly",
     "OrientFilterName",
+    "ReferenceName",
     "broad_errors_deg",
     "estimate_rotations",
+    "fusion_rotations",
     "load_broad",
     "madgwick_rotations",
     "make_attitude_estimator",
     "orient_bench",
+    "reference_rotations",
+    "vqf_rotations",
 ]
+
+ReferenceName = Literal["madgwick", "vqf", "fusion"]
+REFERENCES: tuple[ReferenceName, ...] = get_args(ReferenceName)
+MADGWICK_GAIN = 0.12
+FUSION_GAIN = 0.5
+_G_MPS2 = 9.80665
 
 _A = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 _B = np.diag([1.0, -1.0, -1.0])
@@ -229,7 +256,12 @@ def estimate_rotations(trial: BroadTrial, estimator: AttitudeEstimator) -> Rotat
     return Rotation.from_matrix(mats)
 
 
-def madgwick_rotations(trial: BroadTrial, gain: float = 0.12) -> Rotation:
+def _wxyz_to_rotation(q_wxyz: FloatArray) -> Rotation:
+    """Sensor-to-earth quaternions given w x y z (as all three libraries return them)."""
+    return Rotation.from_quat(np.asarray(q_wxyz, dtype=np.float64)[:, [1, 2, 3, 0]])
+
+
+def madgwick_rotations(trial: BroadTrial, gain: float = MADGWICK_GAIN) -> Rotation:
     """``ahrs.filters.Madgwick`` (MARG, the given gain) on the trial; R_earth_flu per sample."""
     try:
         from ahrs.filters import Madgwick
@@ -244,8 +276,60 @@ def madgwick_rotations(trial: BroadTrial, gain: float = 0.12) -> Rotation:
         frequency=trial.rate_hz,
         gain=gain,
     ).Q
-    # ahrs returns the sensor-to-earth quaternion as w x y z.
-    return Rotation.from_quat(np.asarray(q)[:, [1, 2, 3, 0]])
+    return _wxyz_to_rotation(q)
+
+
+def vqf_rotations(trial: BroadTrial) -> Rotation:
+    """``vqf.VQF`` (9D, default parameters) at the trial's rate; R_earth_flu per sample."""
+    try:
+        from vqf import VQF
+    except ImportError as exc:
+        raise BenchDependencyError(
+            "the VQF reference needs the 'vqf' package: pip install -e '.[bench]'"
+        ) from exc
+
+    def c(a: FloatArray) -> FloatArray:
+        return np.ascontiguousarray(a, dtype=np.float64)
+
+    out = VQF(1.0 / trial.rate_hz).updateBatch(
+        c(trial.gyro_flu_radps), c(trial.accel_flu_mps2), c(trial.mag_flu_ut)
+    )
+    return _wxyz_to_rotation(out["quat9D"])
+
+
+def fusion_rotations(trial: BroadTrial, gain: float = FUSION_GAIN) -> Rotation:
+    """x-io Fusion (``imufusion.Ahrs``, default settings, NWU) at the trial's rate."""
+    try:
+        import imufusion
+    except ImportError as exc:
+        raise BenchDependencyError(
+            "the Fusion reference needs the 'imufusion' package: pip install -e '.[bench]'"
+        ) from exc
+    ahrs = imufusion.Ahrs()
+    ahrs.set_settings(
+        imufusion.AhrsSettings(
+            sample_rate=trial.rate_hz, convention=imufusion.CONVENTION_NWU, gain=gain
+        )
+    )
+    gyro_dps = np.degrees(trial.gyro_flu_radps)
+    accel_g = trial.accel_flu_mps2 / _G_MPS2
+    mag = trial.mag_flu_ut
+    q = np.empty((trial.n, 4))
+    for k in range(trial.n):
+        ahrs.update(gyro_dps[k], accel_g[k], mag[k])
+        q[k] = ahrs.get_quaternion()
+    return _wxyz_to_rotation(q)
+
+
+def reference_rotations(trial: BroadTrial, name: ReferenceName) -> Rotation:
+    """One of :data:`REFERENCES` on the trial at its defaults; R_earth_flu per sample."""
+    if name == "madgwick":
+        return madgwick_rotations(trial)
+    if name == "vqf":
+        return vqf_rotations(trial)
+    if name == "fusion":
+        return fusion_rotations(trial)
+    raise ValueError(f"unknown reference {name!r}: choose one of {', '.join(REFERENCES)}")
 
 
 def broad_errors_deg(trial: BroadTrial, est: Rotation) -> dict[str, float]:
@@ -277,9 +361,15 @@ def orient_bench(
     trial: BroadTrial,
     filter: OrientFilterName = "kf",
     thesis_literal: bool = False,
-    reference_gain: float | None = 0.12,
+    reference_gain: float | None = MADGWICK_GAIN,
+    references: tuple[ReferenceName, ...] | None = REFERENCES,
 ) -> dict[str, object]:
-    """Our estimator and (unless ``reference_gain`` is None) Madgwick on the same trial."""
+    """Our estimator and, on the same trial, the references.
+
+    ``reference``: Madgwick at ``reference_gain`` (None: skipped). ``references``: each of
+    ``references`` (None: the key is left out) at its documented defaults, {name: the three
+    RMSEs} or None when its package is missing (the reason in ``references_unavailable``).
+    """
     if filter not in ORIENT_FILTERS:
         raise ValueError(f"unknown filter {filter!r}: choose one of {', '.join(ORIENT_FILTERS)}")
     ours = broad_errors_deg(
@@ -289,9 +379,29 @@ def orient_bench(
         ),
     )
     out: dict[str, object] = {"trial": trial.name, "filter": filter, **ours}
+    madgwick: dict[str, float] | None = None
     if reference_gain is not None:
-        ref = broad_errors_deg(trial, madgwick_rotations(trial, reference_gain))
-        out["reference"] = {"trial": trial.name, "filter": f"madgwick-{reference_gain:g}", **ref}
+        madgwick = broad_errors_deg(trial, madgwick_rotations(trial, reference_gain))
+        out["reference"] = {
+            "trial": trial.name,
+            "filter": f"madgwick-{reference_gain:g}",
+            **madgwick,
+        }
     else:
         out["reference"] = None
+    if references is None:
+        return out
+    table: dict[str, dict[str, float] | None] = {}
+    unavailable: dict[str, str] = {}
+    for name in references:
+        if name == "madgwick" and madgwick is not None and reference_gain == MADGWICK_GAIN:
+            table[name] = madgwick  # the same run: the numbers of ``reference``
+            continue
+        try:
+            table[name] = broad_errors_deg(trial, reference_rotations(trial, name))
+        except BenchDependencyError as exc:
+            table[name] = None
+            unavailable[name] = str(exc)
+    out["references"] = table
+    out["references_unavailable"] = unavailable
     return out

@@ -23,6 +23,11 @@ AXIS_KEYS = {"rmse_m", "mae_m", "thesis_metric", "thesis_reported"}
 ORIENT_KEYS = {"trial", "filter", "total_rmse_deg", "heading_rmse_deg", "inclination_rmse_deg"}
 
 
+def _raw(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
+    assert main(list(argv)) == 0
+    return capsys.readouterr().out
+
+
 def _json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict[str, Any]:
     assert main(list(argv)) == 0
     out: dict[str, Any] = json.loads(capsys.readouterr().out)
@@ -112,7 +117,7 @@ def test_orient_bench_on_synthetic_data(tmp_path: Path, capsys: pytest.CaptureFi
     trial = tmp_path / "synthetic.mat"
     _synthetic_trial(trial, np.random.default_rng(4))
     kf = _json(capsys, "orient-bench", "--data", str(trial), "--json")
-    assert set(kf) == ORIENT_KEYS | {"reference"}
+    assert set(kf) == ORIENT_KEYS | {"reference", "references", "references_unavailable"}
     ref = kf["reference"]
     assert isinstance(ref, dict) and set(ref) == ORIENT_KEYS
     assert kf["trial"] == "synthetic" and kf["filter"] == "kf"
@@ -143,6 +148,67 @@ def test_orient_bench_on_a_broad_excerpt(
     # Measured on this excerpt: kf 1.89° total, Madgwick 3.31°.
     assert out["total_rmse_deg"] < 2.5
     assert out["total_rmse_deg"] <= ref["total_rmse_deg"]
+
+
+def _broad_excerpts(folder: Path, seconds: float) -> list[str]:
+    """The first ``seconds`` of each shipped BROAD trial, saved under ``folder``."""
+    folder.mkdir()
+    names = []
+    for source in sorted(BROAD.glob("*.mat")):
+        raw = scipy.io.loadmat(str(source))
+        n = int(seconds * float(np.asarray(raw["sampling_rate"]).reshape(-1)[0]))
+        keys = ("imu_acc", "imu_gyr", "imu_mag", "opt_quat", "movement")
+        scipy.io.savemat(
+            str(folder / source.name),
+            {k: np.asarray(raw[k])[:n] for k in keys} | {"sampling_rate": raw["sampling_rate"]},
+        )
+        names.append(source.stem)
+    return names
+
+
+def test_orient_bench_references_on_every_shipped_trial(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for package in ("ahrs", "vqf", "imufusion"):
+        pytest.importorskip(package, reason="the references need the bench extra")
+    folder = tmp_path / "broad"
+    names = _broad_excerpts(folder, 55.0)  # scoring starts after 33-40 s
+    assert len(names) == 3
+    outs = json.loads(_raw(capsys, "orient-bench", "--data", str(folder), "--json"))
+    assert isinstance(outs, list) and [o["trial"] for o in outs] == names
+    for out in outs:
+        refs = out["references"]
+        assert list(refs) == ["madgwick", "vqf", "fusion"] and out["references_unavailable"] == {}
+        for ref in refs.values():
+            assert set(ref) == ORIENT_KEYS - {"trial", "filter"}
+            assert all(math.isfinite(v) and v >= 0.0 for v in ref.values())
+        # Madgwick in `references` is the run behind `reference`, number for number.
+        assert refs["madgwick"] == {k: out["reference"][k] for k in refs["madgwick"]}
+    # One file gives one object, the same as in the folder's list.
+    first = str(folder / f"{names[0]}.mat")
+    assert _json(capsys, "orient-bench", "--data", first, "--json") == outs[0]
+    # Several files print the table: a row per trial, ours and each reference's three RMSEs.
+    two = [str(folder / f"{n}.mat") for n in names[1:]]
+    table = _raw(capsys, "orient-bench", "--data", *two).splitlines()
+    assert all(g in table[1] for g in ("ours (kf)", "madgwick", "vqf", "fusion"))
+    assert table[2].split()[1:] == ["total", "head", "incl"] * 4
+    for line, out in zip(table[3:], outs[1:], strict=True):
+        cells = line.split()
+        assert cells[0] == out["trial"] and len(cells) == 13
+        assert float(cells[1]) == pytest.approx(out["total_rmse_deg"], abs=1e-3)
+        fusion = out["references"]["fusion"]["total_rmse_deg"]
+        assert float(cells[10]) == pytest.approx(fusion, abs=1e-3)
+
+
+def test_orient_bench_refuses_bad_paths(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["orient-bench", "--data", str(tmp_path / "missing")]) == 2
+    assert "no such file or folder" in capsys.readouterr().err
+    assert main(["orient-bench", "--data", str(tmp_path)]) == 2  # an empty folder
+    assert "holds no .mat trial" in capsys.readouterr().err
+    junk = tmp_path / "junk.mat"
+    scipy.io.savemat(str(junk), {"x": np.zeros(3)})
+    assert main(["orient-bench", "--data", str(junk)]) == 2
+    assert "not a BROAD trial" in capsys.readouterr().err
 
 
 def test_orient_bench_static_test_and_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
