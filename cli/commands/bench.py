@@ -120,7 +120,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     robots = split_list(args.robots, ["p3at"])
     controllers = split_list(args.controllers, ["bbfh"])
     noises = split_list(args.noise, ["none"])
-    # Defaults (issue: what the planner knows): the known map where a map is given, the
+    # Defaults (what the planner knows): the known map where a map is given, the
     # sensed grid under BARN's protocol (BARN is an unknown-map benchmark).
     planners = split_list(args.planners, ["map"])
     barn_planners = split_list(args.planners, ["grid"])

@@ -7,7 +7,7 @@ Each case plants a hard iron V and a soft-iron distortion S in the simulator's m
 a 25.18 µT field with a -1° dip), turns the sensor in place ``turns`` times at ``rate``
 (:func:`simulated_turn`) and fits the 2D ellipse
 (:func:`core.loc.mag_calibration.fit_soft_iron_planar`).
-Errors (issue 15's targets: hard iron 0.5 µT, soft-iron axes 2 %):
+Errors (targets: hard iron 0.5 µT, soft-iron axes 2 %):
 
 * ``hard_iron_ut``: |V_fit - V| in the horizontal plane (V_z is not observable from a turn);
 * ``axes_pct``: the largest relative error of the ellipse's semi-axes against B_h times the

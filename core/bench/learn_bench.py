@@ -10,7 +10,7 @@ the hand-tuned ones, on the built-in worlds, in the same runs.
    from the simulator's true map on the demonstration scenarios (:data:`DEMO_SCENARIOS`:
    starts beside walls in four built-in worlds, ``--demo-s`` seconds each, alternating the
    robots), recorded to MCAP files exactly as ``nfnav run --record FILE --demo-for NAME
-   --expert`` records them. Five minutes at most in all (the issue's target).
+   --expert`` records them. Five minutes at most in all (the target).
 2. **Training.** :func:`core.learn.train_from_demos` on those files (``nfnav train``'s code):
    the held-out RMSE before and after, the learned network written to ``--out``.
 3. **The behaviour alone.** On every start of every built-in world, the behaviour locked
@@ -24,7 +24,7 @@ the hand-tuned ones, on the built-in worlds, in the same runs.
    path length and steering variation.
 4. **The whole navigator.** Every scenario of every built-in world, BBFH (no planner: the
    behaviours decide) with the hand-tuned network and with the learned one, same seeds:
-   success, time, path length, collisions, steering variation (the issue's target: the
+   success, time, path length, collisions, steering variation (the target: the
    learned one matches the hand-tuned success with steering variation no worse than 1.1x).
 
 Runs are independent jobs (spread over ``--workers`` processes), so the numbers do not
@@ -395,7 +395,7 @@ def learn_bench(config: LearnBenchConfig, out_dir: Path) -> dict[str, object]:
     if config.demo_s * len(scenarios) > 300.0 + 1e-9:
         print(
             f"note: {config.demo_s * len(scenarios):.0f} s of demonstrations, more than the "
-            "issue's 5 minutes",
+            "target of 5 minutes",
             file=sys.stderr,
         )
     demo_paths: list[str] = []

@@ -32,7 +32,7 @@ class P3ATConfig:
     """Settings of :class:`~core.drivers.p3at.P3ATClient` (SI units).
 
     ``url``: pyserial URL (device path, ``socket://127.0.0.1:8101``). ``sip_timeout_s``:
-    no SIP for this long means the link is lost (the issue's 500 ms). ``pulse_period_s``:
+    no SIP for this long means the link is lost (500 ms). ``pulse_period_s``:
     send PULSE when nothing else went out for this long (the robot's watchdog is 2 s).
     ``backoff_*``: reconnection delays, doubling from the initial to the maximum.
     ``switch_baud``: on a serial port, ask the robot for this rate with HOSTBAUD after

@@ -1,5 +1,5 @@
 """Magnetometer hard and soft iron: the planted values come back from one simulated turn
-(issue 15's targets: hard iron within 0.5 µT, soft-iron axes within 2 %), the 3D fit over
+(the targets: hard iron within 0.5 µT, soft-iron axes within 2 %), the 3D fit over
 the sphere, and every refusal says why."""
 
 from __future__ import annotations
