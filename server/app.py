@@ -61,6 +61,7 @@ from server.behaviour_sets import load_flag_sets
 from server.foxglove_live import LiveFoxglove, LiveFoxgloveError
 from server.maps_store import MapStore
 from server.page import mount_page
+from server.phone import router as phone_router
 from server.session import RobotSession
 from server.settings import Settings, SettingsError
 from server.view3d_proxy import router as view3d_router
@@ -169,6 +170,7 @@ def _add_routes(app: FastAPI) -> None:
     ):
         app.include_router(module.router, responses=everywhere)
     app.include_router(ws_router)
+    app.include_router(phone_router)
     app.include_router(view3d_router, responses=everywhere)
 
 

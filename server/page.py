@@ -7,6 +7,7 @@ an HttpOnly, SameSite=Strict cookie when it is right (:func:`set_token_cookie`);
 token just leaves no cookie, and the page then watches without acting (loopback) or is
 refused (other machines). So the token leaves the address bar, the history and every URL
 the page requests afterwards (REST, the websocket, the 3D view): they carry the cookie.
+``/phone`` (the phone-as-IMU page, :mod:`server.phone`) signs in the same way.
 """
 
 from __future__ import annotations
@@ -34,6 +35,17 @@ def mount_page(app: FastAPI, web_dir: Path, settings: Settings) -> None:
             return FileResponse(web_dir / "index.html", media_type="text/html")
         rest = [(k, v) for k, v in request.query_params.multi_items() if k != "token"]
         response = RedirectResponse("/" + (f"?{urlencode(rest)}" if rest else ""), 303)
+        if token_matches(token, settings.token):
+            set_token_cookie(response, token)
+        return response
+
+    @app.get("/phone", include_in_schema=False)
+    async def phone_page(request: Request) -> Response:
+        """The phone's page (``serve --hub phone``; server/phone.py), with the same sign-in."""
+        token = request.query_params.get("token")
+        if token is None:
+            return FileResponse(web_dir / "phone.html", media_type="text/html")
+        response = RedirectResponse("/phone", 303)
         if token_matches(token, settings.token):
             set_token_cookie(response, token)
         return response

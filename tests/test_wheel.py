@@ -51,6 +51,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str,
     names = zipfile.ZipFile(wheel).namelist()
     assert "core/maps/builtin/cluttered.json" in names
     assert "server/web_dist/index.html" in names
+    assert "server/web_dist/phone.html" in names  # the phone-as-IMU page (docs/phone.md)
     for shipped in ("README.md", "barn/index.csv", "worlds/scenarios.json", "broad/trials.json"):
         assert f"core/data/{shipped}" in names
     env_dir = tmp / "venv"

@@ -49,6 +49,13 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
+    if args.hub == "phone":
+        print(
+            "nfnav: error: --hub phone streams to the console: calibrate with the console's "
+            "wizard (nfnav serve --backend p3at --port URL --hub phone; docs/phone.md)",
+            file=sys.stderr,
+        )
+        return 2
     try:
         robot = P3ATRobot.connect(args.port, hub_url=args.hub)
     except (DriverError, OSError) as exc:

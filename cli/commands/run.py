@@ -453,6 +453,11 @@ def _run_on_p3at(args: argparse.Namespace) -> int:
         soft_iron = parse_soft_iron(args.soft_iron, "--soft-iron")
     except (SettingsError, ValueError) as exc:
         raise UsageError(str(exc)) from None
+    if args.hub == "phone":
+        raise UsageError(
+            "--hub phone: the phone streams to the console's /phone page, which only "
+            "nfnav serve runs (nfnav serve --backend p3at --port URL --hub phone; docs/phone.md)"
+        )
     if args.hard_iron is not None and not args.hub:
         raise UsageError("--hard-iron is the hub magnetometer's offset: give --hub URL too")
     if args.soft_iron is not None and not args.hub:

@@ -15,10 +15,12 @@
 device path or a pyserial URL (``/dev/ttyUSB0``, ``socket://127.0.0.1:8101``), as in
 ``nfnav run --backend p3at --port URL``; ``--http-port`` names the console's port
 explicitly. With ``--hub URL`` the sensor hub's IMU and RSSI feed the fusion localiser and
-the navigator drives on its estimate; ``--hard-iron`` is the magnetometer's hard-iron
-offset (µT, body FRD) to remove and ``--soft-iron`` the soft-iron correction W applied after
-it (m_c = W (m - V); ``a,b,c,d`` for the horizontal 2×2 or 9 numbers, row major), as the
-calibration wizard (``POST /api/calibration/accept``) answers them. ``--mag-hard-iron`` and
+the navigator drives on its estimate (``--hub phone``: a phone on the robot opens the
+console's ``/phone`` page and streams its motion sensors instead; docs/phone.md);
+``--hard-iron`` is the magnetometer's hard-iron offset (µT, body FRD) to remove and
+``--soft-iron`` the soft-iron correction W applied after it (m_c = W (m - V); ``a,b,c,d``
+for the horizontal 2×2 or 9 numbers, row major), as the calibration wizard (``POST
+/api/calibration/accept``) answers them. ``--mag-hard-iron`` and
 ``--mag-soft-iron`` plant the simulator's magnetometer errors instead (its reading is
 S B + V + noise; :mod:`core.sim.sensors`), for the wizard to find.
 
@@ -121,7 +123,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "the robot's port: a device or socket://host:port",
     )
     p.add_argument("--http-port", dest="http_port", type=int, help="console TCP port")
-    p.add_argument("--hub", help="with --backend p3at: the sensor hub's device or URL")
+    p.add_argument(
+        "--hub",
+        help="with --backend p3at: the sensor hub's device or URL, or phone (a phone on the "
+        "robot opens /phone and is the IMU; docs/phone.md)",
+    )
     p.add_argument(
         "--hard-iron", dest="hard_iron", help="hub magnetometer hard-iron offset x,y,z (µT)"
     )

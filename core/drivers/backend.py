@@ -26,7 +26,9 @@ robot is stopped and why).
 
 With a sensor hub attached (``hub_url=``), each reading also carries ``hub``: the IMU
 samples that arrived since the previous read and the newest RSSI per access point
-(:class:`~core.drivers.hub.HubReading`, body FRD, SI), for the localiser.
+(:class:`~core.drivers.hub.HubReading`, body FRD, SI), for the localiser. ``hub_url="phone"``
+makes a phone the hub (:class:`~core.drivers.hub.phone.PhoneHub`, fed by the console's
+``/phone`` page).
 
 Safety is the client's (:mod:`core.drivers.p3at`): after ``stop()``, ``e_stop()``, a lost
 link or 500 ms without a SIP the robot is stopped and stays so, across reconnections,
@@ -41,6 +43,7 @@ from ..robots import RobotSpec, load_robot
 from ..types import BoolArray, Command, FloatArray, Observation, Pose2D
 from .errors import DriverError
 from .hub import HubClient, HubConfig, HubReading
+from .hub.phone import PHONE_HUB_URL, PhoneHub
 from .p3at import P3ATClient
 from .p3at_types import LinkStatus, P3ATConfig, P3ATReading
 
@@ -97,7 +100,10 @@ class P3ATRobot:
     """A P3-AT behind the :class:`P3ATClient`; see the module docstring."""
 
     def __init__(
-        self, client: P3ATClient, spec: RobotSpec | None = None, hub: HubClient | None = None
+        self,
+        client: P3ATClient,
+        spec: RobotSpec | None = None,
+        hub: HubClient | PhoneHub | None = None,
     ) -> None:
         self.client = client
         self.hub = hub
@@ -128,8 +134,10 @@ class P3ATRobot:
             P3ATConfig(url=url, sonar_max_range_m=robot_spec.sonar_max_range_m),
             **settings,  # type: ignore[arg-type]
         )
-        hub = None
-        if hub_url is not None:
+        hub: HubClient | PhoneHub | None = None
+        if hub_url == PHONE_HUB_URL:  # the console's /phone page feeds it (hub/phone.py)
+            hub = PhoneHub()
+        elif hub_url is not None:
             hub = HubClient(HubConfig(url=hub_url))
             hub.connect()
         client = P3ATClient(config)

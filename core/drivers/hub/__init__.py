@@ -1,5 +1,6 @@
 """The sensor hub: its line protocol (:mod:`.protocol`, sans I/O), the client
-(:mod:`.client`) and an emulator backed by the simulator's sensor models (:mod:`.emulator`).
+(:mod:`.client`) and an emulator backed by the simulator's sensor models (:mod:`.emulator`);
+:mod:`.phone` makes a phone the hub (the console's ``/phone`` page, ``serve --hub phone``).
 """
 
 from .client import HubClient, HubConfig, HubReading, TimedImu, TimedRssi
