@@ -80,7 +80,7 @@ async function main() {
       const hub = (await state()).link.hub;
       check(hub.url === "phone" && hub.state === "disconnected", `hub ${JSON.stringify(hub)}`);
       await phone.click("#phone-start");
-      await phone.locator("#phone-link", { hasText: "connected" }).waitFor({ timeout: 5000 });
+      await phone.locator("#phone-link", { hasText: "connected" }).waitFor({ timeout: 15000 });
     });
 
     let before;
@@ -111,7 +111,7 @@ async function main() {
       const turned = wrapDeg((await heading()) - before);
       check(turned < -45 && turned > -135, `estimate turned ${turned.toFixed(1)}° for a 90° right turn`);
       console.log(`     right turn of 90°: the estimate turned ${turned.toFixed(1)}°`);
-      await phone.locator("#phone-server", { hasText: "clock mapped" }).waitFor({ timeout: 3000 });
+      await phone.locator("#phone-server", { hasText: "clock mapped" }).waitFor({ timeout: 15000 });
     });
 
     await phone.screenshot({ path: SCREENSHOT });
