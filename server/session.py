@@ -333,14 +333,34 @@ class RobotSession:
             yield
 
     def touch(self) -> None:
-        """Something visible changed: publish a new state (from any thread)."""
+        """Something visible changed: publish a new state (from any thread).
+
+        While the loop cycles at least once a control period (a robot; the simulator
+        running at real time or faster) a change made between cycles (an operator's
+        teleop, mode or edit) is published with the next cycle, at most one period later:
+        viewers then get one state per cycle, each built once by the control thread.
+        Published at once, every teleop command (10 a second) was one more state that each
+        viewer read under the lock. ``seq`` moves at once, so REST reads see the change."""
         with self.lock:
             self.seq += 1
             self.stamp_unix_s = time.time()
-            if self._in_cycle:
+            if self._in_cycle or self._next_cycle_publishes():
                 self._publish_after_cycle = True  # once the cycle is over (_cycle_locked)
                 return
         self._announce()
+
+    def _next_cycle_publishes(self) -> bool:
+        """Whether a cycle comes within a control period (and publishes what changed)."""
+        if self.hardware:
+            return self._thread is not None and self._thread.is_alive()
+        k = self.speed_factor
+        return (
+            self.run_state == "running"
+            and k is not None
+            and k >= 1.0
+            and self._thread is not None
+            and self._thread.is_alive()
+        )
 
     def _announce(self) -> None:
         """Wake the control thread and the websocket senders for the newest state (any
