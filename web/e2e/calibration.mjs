@@ -4,11 +4,11 @@
 // the readings with the fitted ellipse, and the fit it shows is the planted one within the
 // sensor's noise (hard iron within 0.5 µT, soft iron within 2 %); accepting shows the flags.
 import { spawn } from "node:child_process";
-import { mkdtempSync, rmSync } from "node:fs";
+import { mkdtempSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import {
-  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, lineStartingWith, passed,
+  ROOT, TOKEN, check, failedWith, finish, freePort, launchBrowser, lineStartingWith, passed,
   requireBrowser, restClient, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
@@ -119,12 +119,8 @@ async function main() {
   } catch (err) {
     failedWith(err);
   } finally {
-    await context?.close();
-    server?.kill("SIGTERM");
-    emulator.kill("SIGKILL");
-    rmSync(profile, { recursive: true, force: true });
+    await finish({ context, stop: [server], kill: [emulator], remove: [profile] });
   }
-  process.exit(failures.count === 0 ? 0 : 1);
 }
 
 main();

@@ -4,11 +4,11 @@
 // summary when the run reaches its goal, the history, run again, and the history after a SIGKILL
 // mid-run and a new `nfnav serve` on the same data folder. Fails on any console error.
 import { spawn } from "node:child_process";
-import { mkdtempSync, readFileSync, rmSync } from "node:fs";
+import { mkdtempSync, readFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import {
-  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, passed, requireBrowser,
+  ROOT, TOKEN, check, failedWith, finish, freePort, launchBrowser, passed, requireBrowser,
   restClient, serverUp, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
@@ -326,13 +326,8 @@ async function main() {
   } catch (err) {
     failedWith(err);
   } finally {
-    await context?.close();
-    server.kill("SIGTERM");
-    rmSync(maps, { recursive: true, force: true });
-    rmSync(profile, { recursive: true, force: true });
-    rmSync(data, { recursive: true, force: true });
+    await finish({ context, stop: [server], remove: [maps, profile, data] });
   }
-  process.exit(failures.count === 0 ? 0 : 1);
 }
 
 main();

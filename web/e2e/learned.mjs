@@ -5,11 +5,11 @@
 // solid, switches to the learned set and back, and loads a second file through the page's
 // file input. Fails on any console error of the page.
 import { spawn } from "node:child_process";
-import { mkdtempSync, readFileSync, rmSync } from "node:fs";
+import { mkdtempSync, readFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import {
-  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, passed, requireBrowser,
+  ROOT, TOKEN, check, failedWith, finish, freePort, launchBrowser, passed, requireBrowser,
   restClient, serverUp, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
@@ -132,12 +132,8 @@ async function main() {
   } catch (err) {
     failedWith(err);
   } finally {
-    await context?.close();
-    server.kill("SIGTERM");
-    rmSync(maps, { recursive: true, force: true });
-    rmSync(profile, { recursive: true, force: true });
+    await finish({ context, stop: [server], remove: [maps, profile] });
   }
-  process.exit(failures.count === 0 ? 0 : 1);
 }
 
 main();

@@ -150,3 +150,14 @@ export function serverUp(base, timeoutMs = 15000) {
     timeoutMs,
   );
 }
+
+// The end of every script: close the browser, stop the console(s) it started (SIGTERM: they
+// shut down cleanly), end the emulators (SIGKILL), remove its temporary folders, and exit
+// with the steps' verdict.
+export async function finish({ context, stop = [], kill = [], remove = [] }) {
+  await context?.close();
+  for (const child of stop) child?.kill("SIGTERM");
+  for (const child of kill) child?.kill("SIGKILL");
+  for (const folder of remove) if (folder) rmSync(folder, { recursive: true, force: true });
+  process.exit(failures.count === 0 ? 0 : 1);
+}

@@ -3,11 +3,11 @@
 // and deviceorientationabsolute events say the phone turns about its vertical axis, and the
 // console's estimate (GET /api/state) turns the same way.
 import { spawn } from "node:child_process";
-import { mkdtempSync, rmSync } from "node:fs";
+import { mkdtempSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import {
-  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, lineStartingWith, passed,
+  ROOT, TOKEN, check, failedWith, finish, freePort, launchBrowser, lineStartingWith, passed,
   requireBrowser, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
@@ -129,12 +129,8 @@ async function main() {
   } catch (err) {
     failedWith(err);
   } finally {
-    await context?.close();
-    server?.kill("SIGTERM");
-    emulator.kill("SIGKILL");
-    rmSync(profile, { recursive: true, force: true });
+    await finish({ context, stop: [server], kill: [emulator], remove: [profile] });
   }
-  process.exit(failures.count === 0 ? 0 : 1);
 }
 
 main();

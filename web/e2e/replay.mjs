@@ -3,11 +3,11 @@
 // map and the trajectories, the slider scrubbed to the middle (the pose and time shown
 // follow), a step each way, an event marker, play and pause. Fails on any console error.
 import { spawn, spawnSync } from "node:child_process";
-import { existsSync, mkdtempSync, rmSync } from "node:fs";
+import { existsSync, mkdtempSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import {
-  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, lineStartingWith, passed,
+  ROOT, TOKEN, check, failedWith, finish, freePort, launchBrowser, lineStartingWith, passed,
   requireBrowser, restClient, sleep, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
@@ -146,12 +146,8 @@ async function main() {
   } catch (err) {
     failedWith(err);
   } finally {
-    await context?.close();
-    server?.kill("SIGTERM");
-    rmSync(dir, { recursive: true, force: true });
-    rmSync(profile, { recursive: true, force: true });
+    await finish({ context, stop: [server], remove: [dir, profile] });
   }
-  process.exit(failures.count === 0 ? 0 : 1);
 }
 
 main();

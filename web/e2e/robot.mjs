@@ -1,11 +1,11 @@
 // End-to-end on a robot: `nfnav emulate p3at` speaks ARCOS over TCP, `nfnav serve --backend
 // p3at` drives it, the page shows the link; pulling the link shows why the robot stopped.
 import { spawn } from "node:child_process";
-import { mkdtempSync, rmSync } from "node:fs";
+import { mkdtempSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import {
-  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, lineStartingWith, passed,
+  ROOT, TOKEN, check, failedWith, finish, freePort, launchBrowser, lineStartingWith, passed,
   requireBrowser, sleep, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
@@ -101,12 +101,8 @@ async function main() {
   } catch (err) {
     failedWith(err);
   } finally {
-    await context?.close();
-    server?.kill("SIGTERM");
-    emulator.kill("SIGKILL");
-    rmSync(profile, { recursive: true, force: true });
+    await finish({ context, stop: [server], kill: [emulator], remove: [profile] });
   }
-  process.exit(failures.count === 0 ? 0 : 1);
 }
 
 main();

@@ -1,11 +1,11 @@
 // End-to-end: the console in Debian's Chromium, driven as a user would (playwright-core).
 // Starts `nfnav serve` on a free port; fails on any console error of either page.
 import { spawn } from "node:child_process";
-import { mkdtempSync, readFileSync, rmSync } from "node:fs";
+import { mkdtempSync, readFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import {
-  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, passed, requireBrowser,
+  ROOT, TOKEN, check, failedWith, finish, freePort, launchBrowser, passed, requireBrowser,
   restClient, serverUp, sleep, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
@@ -272,13 +272,8 @@ async function main() {
   } catch (err) {
     failedWith(err);
   } finally {
-    await context?.close();
-    server.kill("SIGTERM");
-    rmSync(maps, { recursive: true, force: true });
-    rmSync(profile, { recursive: true, force: true });
-    rmSync(recordings, { recursive: true, force: true });
+    await finish({ context, stop: [server], remove: [maps, profile, recordings] });
   }
-  process.exit(failures.count === 0 ? 0 : 1);
 }
 
 main();

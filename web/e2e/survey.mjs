@@ -9,7 +9,7 @@ import { mkdtempSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import {
-  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, passed, requireBrowser,
+  ROOT, TOKEN, check, failedWith, finish, freePort, launchBrowser, passed, requireBrowser,
   restClient, serverUp, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
@@ -118,10 +118,8 @@ async function main() {
   } catch (err) {
     failedWith(err);
   } finally {
-    if (context) await context.close();
-    server.kill("SIGTERM");
+    await finish({ context, stop: [server] });
   }
-  process.exit(failures.count === 0 ? 0 : 1);
 }
 
 main();

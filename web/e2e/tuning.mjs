@@ -6,11 +6,11 @@
 // refused before anything is sent; Defaults and Undo; the localiser's noises likewise; the
 // set saved to the data folder. Fails on any console error of the page.
 import { spawn } from "node:child_process";
-import { existsSync, mkdtempSync, readFileSync, rmSync } from "node:fs";
+import { existsSync, mkdtempSync, readFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 import {
-  ROOT, TOKEN, check, failedWith, failures, freePort, launchBrowser, passed, requireBrowser,
+  ROOT, TOKEN, check, failedWith, finish, freePort, launchBrowser, passed, requireBrowser,
   restClient, serverUp, step, waitFor, watchErrors,
 } from "./lib.mjs";
 
@@ -150,13 +150,8 @@ async function main() {
   } catch (err) {
     failedWith(err);
   } finally {
-    await context?.close();
-    server.kill("SIGTERM");
-    rmSync(maps, { recursive: true, force: true });
-    rmSync(data, { recursive: true, force: true });
-    rmSync(profile, { recursive: true, force: true });
+    await finish({ context, stop: [server], remove: [maps, data, profile] });
   }
-  process.exit(failures.count === 0 ? 0 : 1);
 }
 
 main();
