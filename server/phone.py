@@ -22,17 +22,17 @@ line; later bad ones are counted in the link's ``bad_lines`` and ignored silentl
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import json
 import logging
 import time
 
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, WebSocket
 
 from core.drivers.errors import DecodeError
 from core.drivers.hub.phone import PHONE_HUB_URL, PhoneHub
 from server.api.security import presented_token, token_matches
 from server.settings import Settings
+from server.ws import serve_until_one_ends
 
 __all__ = ["PHONE_PROTOCOL", "phone_hub", "router"]
 
@@ -113,17 +113,7 @@ async def phone_endpoint(ws: WebSocket) -> None:
     await ws.accept(subprotocol=PHONE_PROTOCOL)
     who = ws.client.host if ws.client else "?"
     _log.info("phone %s connected", who)
-    tasks = [asyncio.create_task(_receive(ws, hub)), asyncio.create_task(_status(ws, hub))]
     try:
-        done, _pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
-        for t in done:
-            exc = t.exception()
-            if exc is not None and not isinstance(exc, WebSocketDisconnect | RuntimeError):
-                raise exc
+        await serve_until_one_ends(_receive(ws, hub), _status(ws, hub))
     finally:
-        for t in tasks:
-            t.cancel()
-        for t in tasks:
-            with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, RuntimeError):
-                await t
         hub.disconnected()

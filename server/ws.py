@@ -49,7 +49,8 @@ import math
 import time
 import weakref
 from collections import OrderedDict, deque
-from typing import TypeVar
+from collections.abc import Coroutine
+from typing import Any, TypeVar
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
@@ -59,7 +60,7 @@ from server.grid_codec import GridFrame, encode_delta, encode_full
 from server.settings import Settings
 from server.stream import StreamSource
 
-__all__ = ["ACK_WINDOW", "PROTOCOL", "acknowledged_seq", "router"]
+__all__ = ["ACK_WINDOW", "PROTOCOL", "acknowledged_seq", "router", "serve_until_one_ends"]
 
 PROTOCOL = "nfnav.v1"
 MAX_CLIENT_MESSAGE_CHARS = 4096
@@ -332,10 +333,14 @@ async def websocket_endpoint(ws: WebSocket) -> None:
     rate = min(max(rate, 0.5), 100.0)
     await ws.accept(subprotocol=PROTOCOL)
     flow = _Flow()
-    tasks = [
-        asyncio.create_task(_sender(ws, session, rate, flow)),
-        asyncio.create_task(_receiver(ws, flow)),
-    ]
+    await serve_until_one_ends(_sender(ws, session, rate, flow), _receiver(ws, flow))
+
+
+async def serve_until_one_ends(*coroutines: Coroutine[Any, Any, object]) -> None:
+    """Run one connection's coroutines (sender, receiver, ...) until the first ends, then
+    cancel the others. The client leaving (``WebSocketDisconnect``, or ``RuntimeError``
+    from a send after it left) ends the connection quietly; any other error is raised."""
+    tasks = [asyncio.create_task(c) for c in coroutines]
     try:
         done, _pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
         for t in done:

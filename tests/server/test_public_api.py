@@ -30,7 +30,7 @@ PUBLIC = {
         "parse_vector",
     ],
     "server.session": ["BEHAVIOUR_LOCKS", "RobotSession"],
-    "server.ws": ["ACK_WINDOW", "PROTOCOL", "acknowledged_seq", "router"],
+    "server.ws": ["ACK_WINDOW", "PROTOCOL", "acknowledged_seq", "router", "serve_until_one_ends"],
     "server.grid_codec": ["GridFrame", "decode_frame", "encode_delta", "encode_full", "quantise"],
     "server.lease": ["Lease"],
     "server.maps_store": ["MapStore"],
