@@ -36,6 +36,7 @@ class LiveServer:
     token: str
     maps_dir: Path
     log: list[str]
+    proc: subprocess.Popen[str]  # to kill it as a crash would (it is reaped either way)
 
 
 def nfnav_command() -> list[str]:
@@ -117,14 +118,15 @@ def live_server(maps_dir: Path, *extra: str) -> Iterator[LiveServer]:
             if time.monotonic() > deadline:
                 raise RuntimeError(f"nfnav serve at {url} did not answer in time: {''.join(log)}")
             time.sleep(0.05)
-        yield LiveServer(url=url, token=TOKEN, maps_dir=maps_dir, log=log)
+        yield LiveServer(url=url, token=TOKEN, maps_dir=maps_dir, log=log, proc=proc)
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=15)
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=15)
         reader.join(timeout=5)
         if proc.stdout is not None:
             proc.stdout.close()

@@ -4,16 +4,9 @@ without ``--data-dir`` the per-user folder is used and said at the start."""
 
 from __future__ import annotations
 
-import os
-import queue
-import re
 import signal
 import sqlite3
-import subprocess
-import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -21,79 +14,10 @@ import httpx
 
 from client import Client
 from server.store import DB_FILE, DataStore
-from tests.client.live_server import nfnav_command
+from tests.client.live_server import TOKEN, live_server
 
-_TOKEN = "store-test-token"
-_AUTH = {"Authorization": f"Bearer {_TOKEN}", "X-Nfnav-Client": "tester"}
-_URL = re.compile(r"nfnav console: (http://\S+?)/\?token=")
-_START_DEADLINE_S = 60.0  # numba and the simulator load slowly on a busy 2-core machine
+_AUTH = {"Authorization": f"Bearer {TOKEN}", "X-Nfnav-Client": "tester"}
 _RUN_DEADLINE_S = 120.0
-
-
-@contextmanager
-def _served(maps: Path, *extra: str) -> Iterator[tuple[subprocess.Popen[str], str, list[str]]]:
-    cmd = [
-        *nfnav_command(),
-        "serve",
-        "--port",
-        "0",
-        "--token",
-        _TOKEN,
-        "--no-3d",
-        "--speed",
-        "max",
-        "--seed",
-        "1",
-        "--maps-dir",
-        str(maps),
-        *extra,
-    ]
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
-    )
-    lines: queue.Queue[str] = queue.Queue()
-    log: list[str] = []
-
-    def pump() -> None:
-        assert proc.stdout is not None
-        for line in iter(proc.stdout.readline, ""):
-            log.append(line)
-            lines.put(line)
-
-    reader = threading.Thread(target=pump, daemon=True)
-    reader.start()
-    try:
-        deadline = time.monotonic() + _START_DEADLINE_S
-        url = None
-        while url is None:
-            assert proc.poll() is None, f"nfnav serve exited: {''.join(log)}"
-            assert time.monotonic() < deadline, f"no URL in time: {''.join(log)}"
-            try:
-                match = _URL.search(lines.get(timeout=0.2))
-            except queue.Empty:
-                continue
-            url = match.group(1) if match else None
-        while True:
-            try:
-                if httpx.get(f"{url}/api/session", timeout=2.0).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            assert time.monotonic() < deadline, f"{url} did not answer: {''.join(log)}"
-            time.sleep(0.05)
-        yield proc, url, log
-    finally:
-        if proc.poll() is None:
-            proc.terminate()
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=15)
-        reader.join(timeout=5)
-        if proc.stdout is not None:
-            proc.stdout.close()
 
 
 def _until(http: httpx.Client, path: str, pred: Any, timeout_s: float) -> dict[str, Any]:
@@ -108,7 +32,8 @@ def _until(http: httpx.Client, path: str, pred: Any, timeout_s: float) -> dict[s
 
 def test_finished_runs_survive_a_sigkill_mid_run(tmp_path: Path) -> None:
     data = tmp_path / "data"
-    with _served(tmp_path / "maps", "--data-dir", str(data)) as (proc, url, log):
+    with live_server(tmp_path / "maps", "--data-dir", str(data)) as srv:
+        proc, url, log = srv.proc, srv.url, srv.log
         assert any(f"data folder: {data}" in line for line in log), "".join(log)
         with httpx.Client(base_url=url, headers=_AUTH, timeout=30.0) as http:
             finished = []
@@ -122,7 +47,7 @@ def test_finished_runs_survive_a_sigkill_mid_run(tmp_path: Path) -> None:
             assert [r["result"] for r in finished] == ["reached", "reached"]
             # Both are written before the third run begins (the writer is quick, not instant).
             _until(http, "/api/runs", lambda b: b["total"] == 2, 10.0)
-            with Client(url, token=_TOKEN, client_id="tester") as nav:  # the Python client
+            with Client(url, token=TOKEN, client_id="tester") as nav:  # the Python client
                 listed = nav.list_runs(result="reached", since=finished[0]["started_utc"][:10])
                 assert listed.total == 2 and [r.id for r in listed.runs][::-1] == [
                     r["id"] for r in finished
@@ -147,7 +72,8 @@ def test_finished_runs_survive_a_sigkill_mid_run(tmp_path: Path) -> None:
 
 
 def test_serve_uses_the_per_user_data_folder_by_default(tmp_path: Path, data_home: Path) -> None:
-    with _served(tmp_path / "maps") as (_proc, url, log):
+    with live_server(tmp_path / "maps") as srv:
+        url, log = srv.url, srv.log
         expected = data_home / "nfnav"
         assert any(f"data folder: {expected}" in line for line in log), "".join(log)
         assert httpx.get(f"{url}/api/runs").json() == {"runs": [], "total": 0}
