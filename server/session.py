@@ -116,15 +116,7 @@ def _locked(
 
     @functools.wraps(method)
     def run(self: RobotSession, /, *args: _P.args, **kwargs: _P.kwargs) -> _R:
-        if threading.get_ident() == self._control_thread_id:
-            with self.lock:  # a cycle's own call (a fault stops the robot): already held
-                return method(self, *args, **kwargs)
-        # Say so before waiting: the control thread lets a waiting caller in before its next
-        # cycle. Without that, flat out it takes the lock back at once, cycle after cycle,
-        # and a busy machine can keep a REST answer waiting for seconds.
-        self._callers_waiting.set()
-        with self.lock:
-            self._callers_waiting.clear()
+        with self.between_cycles():
             return method(self, *args, **kwargs)
 
     return run
@@ -320,13 +312,16 @@ class RobotSession:
 
     @contextlib.contextmanager
     def between_cycles(self) -> Iterator[None]:
-        """Hold the session's lock as a REST handler does (:func:`_locked`: the control
-        thread lets a waiting caller in before its next cycle). Call it from a worker
-        thread, never on the event loop, which must not wait for a cycle to end."""
+        """Hold the session's lock between two control cycles (what :func:`_locked` methods
+        and the REST handlers do). Call it from a worker thread, never on the event loop,
+        which must not wait for a cycle to end."""
         if threading.get_ident() == self._control_thread_id:
-            with self.lock:
+            with self.lock:  # a cycle's own call (a fault stops the robot): already held
                 yield
             return
+        # Say so before waiting: the control thread lets a waiting caller in before its next
+        # cycle. Without that, flat out it takes the lock back at once, cycle after cycle,
+        # and a busy machine can keep a REST answer waiting for seconds.
         self._callers_waiting.set()
         with self.lock:
             self._callers_waiting.clear()
@@ -351,16 +346,12 @@ class RobotSession:
 
     def _next_cycle_publishes(self) -> bool:
         """Whether a cycle comes within a control period (and publishes what changed)."""
+        if self._thread is None or not self._thread.is_alive():
+            return False
         if self.hardware:
-            return self._thread is not None and self._thread.is_alive()
+            return True
         k = self.speed_factor
-        return (
-            self.run_state == "running"
-            and k is not None
-            and k >= 1.0
-            and self._thread is not None
-            and self._thread.is_alive()
-        )
+        return self.run_state == "running" and k is not None and k >= 1.0
 
     def _announce(self) -> None:
         """Wake the control thread and the websocket senders for the newest state (any
