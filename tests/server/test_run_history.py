@@ -71,10 +71,17 @@ def test_a_reached_run_is_summarised_and_stored(tmp_path: Path) -> None:
         assert params is not None and params["version"] == run["params_version"]
 
 
+def _from(a: dict[str, float], b: dict[str, float]) -> float:
+    return math.hypot(a["x_m"] - b["x_m"], a["y_m"] - b["y_m"])
+
+
 def test_stop_reset_and_filters(tmp_path: Path) -> None:
     with make_client(tmp_path, speed="4") as client:
+        start = client.get("/api/state").json()["pose_true"]
         client.post("/api/run/start", headers=AUTH)
-        wait_for(client, lambda s: s["time_s"] > 0.5)
+        # Off the start for sure (the summary names the start within 5 cm of it): after a
+        # fixed 0.5 s the robot could still be accelerating inside that circle.
+        wait_for(client, lambda s: _from(start, s["pose_true"]) > 0.2 and s["time_s"] > 0.5)
         client.post("/api/run/stop")  # anyone may stop: the run ends there
         st = wait_for(client, lambda s: s["last_run"] is not None)
         stopped = st["last_run"]
